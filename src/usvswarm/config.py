@@ -1,0 +1,135 @@
+"""Generic, strict conversion between TOML tables and (frozen) dataclasses.
+
+Unknown keys and wrong types raise :class:`ScenarioError` naming the key path, e.g.
+``scenario.toml: swarm.alpha: expected a number, got 'high'``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import types
+import typing
+from typing import Any, Union
+
+from usvswarm.errors import ScenarioError
+
+
+def _type_name(tp) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp, path: str, where: str):
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any:
+        return value
+    if origin in (Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _convert(value, a, path, where)
+            except ScenarioError as exc:
+                errors.append(str(exc))
+        raise ScenarioError(errors[-1] if errors else f"{where}{path}: invalid value {value!r}")
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}{path}: expected a table, got {value!r}")
+        return from_dict(tp, value, where=where, prefix=path + ".")
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        names = [m.name.lower().replace("_", "-") for m in tp]
+        if isinstance(value, str):
+            key = value.strip().lower().replace("_", "-")
+            for m in tp:
+                if m.name.lower().replace("_", "-") == key:
+                    return m
+        raise ScenarioError(f"{where}{path}: expected one of {names}, got {value!r}")
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        raise ScenarioError(f"{where}{path}: expected true or false, got {value!r}")
+    if tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise ScenarioError(f"{where}{path}: expected an integer, got {value!r}")
+    if tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            f = float(value)
+            if f != f or f in (float("inf"), float("-inf")):
+                raise ScenarioError(f"{where}{path}: expected a finite number, got {value!r}")
+            return f
+        raise ScenarioError(f"{where}{path}: expected a number, got {value!r}")
+    if tp is str:
+        if isinstance(value, str):
+            return value
+        raise ScenarioError(f"{where}{path}: expected a string, got {value!r}")
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ScenarioError(f"{where}{path}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{path}[{i}]", where) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ScenarioError(
+                f"{where}{path}: expected a list of {len(args)} values, got {value!r}"
+            )
+        return tuple(_convert(v, a, f"{path}[{i}]", where) for i, (v, a) in enumerate(zip(value, args)))
+    if origin is list:
+        if not isinstance(value, (list, tuple)):
+            raise ScenarioError(f"{where}{path}: expected a list, got {value!r}")
+        return [_convert(v, args[0], f"{path}[{i}]", where) for i, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}{path}: expected a table, got {value!r}")
+        return dict(value)
+    raise ScenarioError(f"{where}{path}: unsupported type {_type_name(tp)}")  # pragma: no cover
+
+
+def from_dict(cls, data: dict, *, where: str = "", prefix: str = ""):
+    """Build dataclass ``cls`` from ``data``, rejecting unknown keys and wrong types."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{where}{prefix.rstrip('.') or '<root>'}: expected a table, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init and not f.name.startswith("_")}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ScenarioError(
+            f"{where}{prefix}{unknown[0]}: unknown key (known: {', '.join(sorted(fields))})"
+        )
+    kwargs = {}
+    for name, value in data.items():
+        kwargs[name] = _convert(value, hints[name], prefix + name, where)
+    try:
+        return cls(**kwargs)
+    except ScenarioError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}{prefix.rstrip('.') or '<root>'}: {exc}") from None
+
+
+def to_dict(obj) -> dict:
+    """Dataclass -> plain TOML-able dict (enums by lower-case name, tuples as lists, None dropped)."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        if not f.init or f.name.startswith("_"):
+            continue
+        v = getattr(obj, f.name)
+        v = _plain(v)
+        if v is not None:
+            out[f.name] = v
+    return out
+
+
+def _plain(v):
+    if dataclasses.is_dataclass(v):
+        return to_dict(v)
+    if isinstance(v, enum.Enum):
+        return v.name.lower().replace("_", "-")
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v

@@ -1,0 +1,78 @@
+"""usvswarm.guidance: online layer, virtual-target path following + swarm aggregation.
+
+Singh et al. (2020) Eqs. (8)-(18) as whole-swarm numba kernels; the decisions on the
+paper's pitfalls are documented in :mod:`usvswarm.guidance.virtual_target` and
+:mod:`usvswarm.guidance.swarm`.
+
+The numba kernel called by the simulation loop every step (callable from ``njit`` code)::
+
+    (s_dot, rho, nu, psi_star, speed_ref, heading_ref, shore_active, arrived) = guidance_step(
+        positions,     # float64 (N, 2)  x, y (m), map frame
+        velocities,    # float64 (N, 2)  measured ground velocities (m/s)
+        headings,      # float64 (N,)    current headings (rad), kept where |v_i| ~ 0
+        active,        # bool    (N,)    False = lost vehicle (not steered, still an obstacle)
+        s_m,           # float           VT arc length s (m); the caller integrates s += s_dot dt
+        path_ds_m,     # float           PathTable.ds_m (actual spacing: L = (K - 1) ds)
+        path_x, path_y, path_psi,   # float64 (K,) PathTable.x, .y, .psi (unwrapped rad)
+        land_index,    # int64 (2, H, W) GridMap.nearest_land_index; (2,1,1) of -1 = no shore
+        resolution_m,  # float           GridMap.resolution_m
+        current_en,    # float64 (M, 2)  current (m/s), M = 1 (uniform) or N (per vehicle)
+        vt_params,     # float64 (7,)    VirtualTargetParams.as_array()
+        swarm_params,  # float64 (12,)   SwarmParams.as_array()
+    )
+    # s_dot (m/s), rho, nu (m, barycentre errors, Eq. 8), psi_star (rad, Eq. 10): floats
+    # speed_ref (N,) m/s in [speed_min, speed_max] (0 for inactive vehicles)
+    # heading_ref (N,) rad in (-pi, pi] (inactive: the current heading)
+    # shore_active (N,) bool; arrived: bool (path end reached, u^g = 0: stop the run)
+
+``land_lookup(grid)`` builds ``(land_index, resolution_m)``; ``guidance(...)`` is the
+validated Python front returning a :class:`GuidanceOutput`.
+"""
+
+from usvswarm.guidance.swarm import (
+    GuidanceOutput,
+    NeighbourMethod,
+    SwarmParams,
+    adjacency,
+    guidance,
+    guidance_step,
+    interaction_sum,
+    interaction_sum_all_pairs,
+    interaction_sum_cell_list,
+    interaction_sum_kernel,
+    land_lookup,
+    laplacian,
+    saturate,
+    shore_repulsion,
+    swarm_velocity,
+)
+from usvswarm.guidance.virtual_target import (
+    GuidanceError,
+    VirtualTargetParams,
+    path_point,
+    virtual_target,
+    vt_guidance,
+)
+
+__all__ = [
+    "GuidanceError",
+    "GuidanceOutput",
+    "NeighbourMethod",
+    "SwarmParams",
+    "VirtualTargetParams",
+    "adjacency",
+    "guidance",
+    "guidance_step",
+    "interaction_sum",
+    "interaction_sum_all_pairs",
+    "interaction_sum_cell_list",
+    "interaction_sum_kernel",
+    "land_lookup",
+    "laplacian",
+    "path_point",
+    "saturate",
+    "shore_repulsion",
+    "swarm_velocity",
+    "virtual_target",
+    "vt_guidance",
+]

@@ -1,0 +1,265 @@
+"""Scenarios: every input of a run as plain frozen dataclasses, loaded from / dumped to TOML.
+
+A scenario builds nothing: :mod:`usvswarm.pipeline` turns it into a map, a plan, a path and a
+simulation. Unknown keys and wrong types are rejected with the key's path
+(:class:`~usvswarm.errors.ScenarioError`). Built-in scenarios live in ``usvswarm/data``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from usvswarm.config import from_dict, to_dict
+from usvswarm.errors import ScenarioError
+from usvswarm.guidance.swarm import SwarmParams
+from usvswarm.guidance.virtual_target import VirtualTargetParams
+from usvswarm.vehicles.dynamic import OtterParams
+from usvswarm.vehicles.kinematic import KinematicParams
+
+BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000")
+
+
+class PathKind(enum.Enum):
+    """How waypoints become the reference path."""
+
+    SPLINE = "spline"  #: arc-length C2 spline (any waypoint sequence)
+    POLYNOMIAL = "polynomial"  #: the paper's cubic y(x) fit, Eq. (1)
+
+
+class VehicleKind(enum.Enum):
+    KINEMATIC = "kinematic"  #: Eq. (2)-(3) with first-order speed/heading lags
+    OTTER = "otter"  #: 3-DOF Maritime Robotics Otter (Fossen 2021) with PI controllers
+
+
+class Formation(enum.Enum):
+    LINE_ABREAST = "line-abreast"  #: side by side across the path ("parallel" in the paper)
+    COLUMN = "column"  #: one behind the other along the path
+    GRID = "grid"  #: a square block (large swarms)
+
+
+@dataclass(frozen=True)
+class MapSection:
+    """Where the land mask comes from.
+
+    ``source``: ``"portsmouth"`` (built-in OSM map), ``"open-water"`` (no land, ``size_px``
+    cells) or a file (PNG/NPY/GeoTIFF/GeoJSON/shapefile/GeoPackage/S-57), relative paths
+    being relative to the scenario file.
+    """
+
+    source: str = "portsmouth"
+    resolution_m: float | None = None
+    size_px: tuple[int, int] = (800, 800)
+    bbox: tuple[float, float, float, float] | None = None
+    draught_m: float | None = None
+
+    def __post_init__(self):
+        if self.resolution_m is not None and not self.resolution_m > 0:
+            raise ValueError(f"resolution_m must be > 0, got {self.resolution_m!r}")
+        if min(self.size_px) < 1:
+            raise ValueError(f"size_px must be positive, got {self.size_px!r}")
+
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PlannerSection:
+    """Start and goal (give each one way: map metres, image pixels (col, row) or lon/lat)."""
+
+    start_m: Point | None = None
+    goal_m: Point | None = None
+    start_px: Point | None = None
+    goal_px: Point | None = None
+    start_lonlat: Point | None = None
+    goal_lonlat: Point | None = None
+    safety_m: float = 72.0
+    current_aware: bool = True
+
+    def __post_init__(self):
+        for end in ("start", "goal"):
+            given = [k for k in ("m", "px", "lonlat") if getattr(self, f"{end}_{k}") is not None]
+            if len(given) > 1:
+                raise ValueError(f"give {end} only once, got {', '.join(end + '_' + g for g in given)}")
+        if self.safety_m < 0:
+            raise ValueError(f"safety_m must be >= 0, got {self.safety_m!r}")
+
+
+@dataclass(frozen=True)
+class PathSection:
+    """Reference path: planned by A* (default) or from given waypoints."""
+
+    kind: PathKind = PathKind.SPLINE
+    waypoints_px: tuple[Point, ...] | None = None
+    waypoints_m: tuple[Point, ...] | None = None
+    degree: int = 3
+    table_ds_m: float = 0.5
+
+
+@dataclass(frozen=True)
+class VehicleSection:
+    model: VehicleKind = VehicleKind.OTTER
+    kinematic: KinematicParams = field(default_factory=KinematicParams)
+    otter: OtterParams = field(default_factory=OtterParams)
+
+
+@dataclass(frozen=True)
+class CurrentSection:
+    """Uniform, constant, irrotational sea current (Eq. 2), m/s toward east and north."""
+
+    east_mps: float = 0.0
+    north_mps: float = 0.0
+
+    @property
+    def vector(self) -> tuple[float, float]:
+        return (self.east_mps, self.north_mps)
+
+    @property
+    def speed_mps(self) -> float:
+        return math.hypot(self.east_mps, self.north_mps)
+
+
+@dataclass(frozen=True)
+class InitialSection:
+    """Initial placement of the swarm around the path's start.
+
+    ``offset_m`` = (along, across) the path's initial tangent (across: left positive) of the
+    formation centre relative to the path start.
+    """
+
+    n_vehicles: int = 3
+    formation: Formation = Formation.LINE_ABREAST
+    spacing_m: float = 10.0
+    offset_m: Point = (0.0, 0.0)
+    jitter_m: float = 0.0
+    speed_mps: float = 0.0
+
+    def __post_init__(self):
+        if self.n_vehicles < 1:
+            raise ValueError(f"n_vehicles must be >= 1, got {self.n_vehicles!r}")
+        if self.spacing_m <= 0:
+            raise ValueError(f"spacing_m must be > 0, got {self.spacing_m!r}")
+
+
+@dataclass(frozen=True)
+class VehicleLoss:
+    """Vehicle ``vehicle`` stops responding at ``t_s`` (it drifts; the swarm goes on)."""
+
+    vehicle: int
+    t_s: float
+
+
+@dataclass(frozen=True)
+class SimSection:
+    dt_s: float = 0.1
+    t_max_s: float = 3600.0
+    seed: int = 0
+    record_dt_s: float = 0.5
+    gps_noise_m: float = 0.0
+    losses: tuple[VehicleLoss, ...] = ()
+
+    def __post_init__(self):
+        if not self.dt_s > 0:
+            raise ValueError(f"dt_s must be > 0, got {self.dt_s!r}")
+        if not self.t_max_s > 0:
+            raise ValueError(f"t_max_s must be > 0, got {self.t_max_s!r}")
+        if self.record_dt_s < self.dt_s:
+            raise ValueError(f"record_dt_s must be >= dt_s, got {self.record_dt_s!r}")
+        if self.gps_noise_m < 0:
+            raise ValueError(f"gps_noise_m must be >= 0, got {self.gps_noise_m!r}")
+
+
+@dataclass(frozen=True)
+class OutputsSection:
+    figures: bool = True
+    report: bool = True
+    export: bool = True
+    animate: bool = False
+    collision_m: float = 2.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run: map -> plan -> path -> swarm guidance -> vehicles -> outputs."""
+
+    name: str = "scenario"
+    description: str = ""
+    map: MapSection = field(default_factory=MapSection)
+    planner: PlannerSection = field(default_factory=PlannerSection)
+    path: PathSection = field(default_factory=PathSection)
+    guidance: VirtualTargetParams = field(default_factory=VirtualTargetParams)
+    swarm: SwarmParams = field(default_factory=SwarmParams)
+    vehicle: VehicleSection = field(default_factory=VehicleSection)
+    current: CurrentSection = field(default_factory=CurrentSection)
+    initial: InitialSection = field(default_factory=InitialSection)
+    sim: SimSection = field(default_factory=SimSection)
+    outputs: OutputsSection = field(default_factory=OutputsSection)
+    base_dir: str = field(default=".", compare=False)
+
+    def replace(self, **sections) -> Scenario:
+        return dataclasses.replace(self, **sections)
+
+    def with_vehicles(self, n: int) -> Scenario:
+        if n < 1:
+            raise ScenarioError(f"--vehicles must be >= 1, got {n}")
+        return self.replace(initial=dataclasses.replace(self.initial, n_vehicles=int(n)))
+
+
+def scenario_from_dict(data: dict, where: str = "scenario") -> Scenario:
+    """Validate a TOML table into a :class:`Scenario` (errors name ``where: key.path``)."""
+    data = dict(data)
+    data.pop("base_dir", None)
+    return from_dict(Scenario, data, where=f"{where}: ")
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """A scenario from a TOML file, or a built-in one by name (see ``BUILTIN_SCENARIOS``)."""
+    p = Path(path_or_name)
+    if p.suffix.lower() != ".toml" and str(path_or_name) in BUILTIN_SCENARIOS:
+        text = builtin_scenario_text(str(path_or_name))
+        sc = _parse(text, f"built-in scenario {path_or_name!r}")
+        return dataclasses.replace(sc, base_dir=".")
+    if not p.exists():
+        raise ScenarioError(
+            f"{p}: no such scenario file (built-in names: {', '.join(BUILTIN_SCENARIOS)})"
+        )
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{p}: cannot read scenario ({exc})") from None
+    sc = _parse(text, str(p))
+    return dataclasses.replace(sc, base_dir=str(p.resolve().parent))
+
+
+def _parse(text: str, where: str) -> Scenario:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{where}: not valid TOML ({exc})") from None
+    return scenario_from_dict(data, where)
+
+
+def builtin_scenario_text(name: str) -> str:
+    if name not in BUILTIN_SCENARIOS:
+        raise ScenarioError(
+            f"unknown built-in scenario {name!r} (choose from {', '.join(BUILTIN_SCENARIOS)})"
+        )
+    return resources.files("usvswarm.data").joinpath(f"scenarios/{name}.toml").read_text("utf-8")
+
+
+def scenario_to_dict(sc: Scenario) -> dict:
+    d = to_dict(sc)
+    d.pop("base_dir", None)
+    return d
+
+
+def dump_scenario(sc: Scenario) -> str:
+    """The fully resolved scenario as TOML text (every default written out)."""
+    import tomli_w
+
+    return tomli_w.dumps(scenario_to_dict(sc))

@@ -1,0 +1,413 @@
+"""3-DOF surge-sway-yaw model of the Maritime Robotics Otter USV with its autopilots.
+
+Physics reference: T. I. Fossen, *Handbook of Marine Craft Hydrodynamics and Motion
+Control*, 2nd ed., Wiley 2021 (below "F21"), and the Otter model ``vehicles/otter.py`` of
+Fossen's Python Vehicle Simulator (below "PVS"), reduced to the horizontal plane
+(DOFs 1, 2, 6). Own implementation; every constant below names its source.
+
+Frames: map frame x east / y north; body frame x forward, y to port, z up (so psi is
+counter-clockwise from east and r > 0 turns to port). The 3-DOF equations of F21 (NED/FRD)
+are invariant under this reflection (v, r, Y, N change sign together) for a port-starboard
+symmetric craft, so the published matrices apply unchanged.
+
+Equations (relative velocity nu_r = [u, v, r] through the water; irrotational, constant
+current: M_RB nu' + C_RB(nu) nu = M_RB nu_r' + C_RB(nu_r) nu_r, F21 ocean-current
+models chapter; PVS otter.py applies the current the same way)::
+
+    eta'  = R(psi) nu_r + [c_e, c_n, 0]                         (paper Eq. 2)
+    M nu_r' + C(nu_r) nu_r + D nu_r + d_nl(nu_r) = tau           (F21 Ch. 6, 3-DOF)
+    M = [[m11, 0, 0], [0, m22, m23], [0, m23, m33]]             (rigid body + added mass)
+    C(nu) nu = [-(m22 v + m23 r) r,  m11 u r,  (m22 v + m23 r) u - m11 u v]
+    D = diag(d11, d22, d33);  d_nl = quadratic yaw damping (N_rr = 10 N_r, PVS)
+                                     + strip-theory cross-flow drag in sway/yaw (F21 Ch. 6)
+    tau = [T_p + T_s, 0, l (T_s - T_p)],  T_i = k n_i |n_i|,  n_i' = (n_cmd,i - n_i) / T_n
+
+Because the state holds velocities through the water, the current only enters the
+kinematics: a vehicle at rest in the water drifts at exactly the current velocity, and a
+vehicle at rest over ground accelerates (through damping) to the current's velocity.
+
+State columns (float64 (N, 10)); 0-5 as in ``usvswarm.vehicles.kinematic``:
+
+====  ===============  =====================================================
+col   name             meaning
+====  ===============  =====================================================
+0-5   x, y, psi, u, v, r (u, v through the water; psi wrapped to [-pi, pi))
+6     n_port_radps     actual port (left, y = +0.395 m) propeller speed (rad/s)
+7     n_stbd_radps     actual starboard propeller speed (rad/s)
+8     z_psi_rads       heading-error integrator of the PI auto-heading (rad s)
+9     z_u_m            surge-speed-error integrator of the speed PI (m)
+====  ===============  =====================================================
+
+Controllers (run at the internal sub-step, own design in the spirit of F21's autopilots):
+
+* speed PI with steady-state feedforward:
+  ``X = d11 u_ref + m11 (kp_u e_u + ki_u z_u)``, ``e_u = u_ref - u``;
+* PI auto-heading with yaw-rate feedback (cascade):
+  ``r_d = sat(kp_psi e_psi + ki_psi z_psi, r_max)``, ``e_psi = wrap(psi_ref - psi)`` in
+  [-pi, pi); ``N = m33 k_r (r_d - r) + d33 r_d + n_rr |r_d| r_d``;
+* allocation by the inverse of ``[X, N] = [[1, 1], [-l, l]] [T_p, T_s]`` with yaw priority:
+  the differential thrust is clipped first, then the common thrust, to the forward/reverse
+  bollard limits; thrust -> shaft speed via ``n = sign(T) sqrt(|T| / k)``;
+* anti-windup: conditional integration (an integrator is frozen while its output is
+  saturated in the direction of its error; the speed integrator also outside an error band
+  of 0.2 m/s, so large reference steps are handled by P + feedforward alone) plus hard
+  integrator limits.
+
+Inactive vehicles get zero propeller commands (shafts spin down with T_n) and reset
+integrators: they coast, decay and drift with the current.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numba
+import numpy as np
+
+from usvswarm.errors import ScenarioError
+from usvswarm.vehicles.kinematic import (
+    COL_PSI,
+    COL_R,
+    COL_U,
+    COL_V,
+    COL_X,
+    COL_Y,
+    _check_positive,
+    _wrap,
+)
+
+__all__ = [
+    "OtterParams",
+    "otter_step",
+    "otter_thrust",
+    "OTTER_NX",
+    "COL_N_PORT",
+    "COL_N_STBD",
+    "COL_Z_PSI",
+    "COL_Z_U",
+]
+
+COL_N_PORT, COL_N_STBD, COL_Z_PSI, COL_Z_U = 6, 7, 8, 9
+OTTER_NX = 10
+
+G_MPS2 = 9.81  # acceleration of gravity (m/s^2), PVS
+KNOT_MPS = 0.5144  # 1 knot in m/s as used by PVS (Umax = 6 * 0.5144)
+
+# params_array indices (derived model + controller); see OtterParams.as_array
+(
+    P_M11, P_M22, P_M23, P_M33,
+    P_D11, P_D22, P_D33, P_NRR,
+    P_CF, P_LEN, P_LEVER,
+    P_KPOS, P_KNEG, P_T_FWD, P_T_REV, P_TN,
+    P_KP_U, P_KI_U, P_ZU_MAX, P_ZU_BAND,
+    P_KP_PSI, P_KI_PSI, P_ZPSI_MAX, P_KR, P_RMAX,
+    P_HMAX, P_NSTRIPS,
+    P_LEN_ARRAY,
+) = range(28)
+
+
+@dataclass(frozen=True)
+class OtterParams:
+    """Otter USV physical parameters and autopilot gains (3-DOF horizontal plane).
+
+    Physical defaults are Fossen's published Otter values (F21 / PVS ``otter.py``); the
+    controller gains are tuned here (see ``tests/unit/test_vehicles_otter.py``).
+    """
+
+    # --- hull and mass (PVS otter.py; F21 Ch. 3, 6) ---
+    length_m: float = 2.0  #: length L (m), PVS
+    beam_m: float = 1.08  #: beam B (m), PVS (documentation only in 3-DOF)
+    hull_mass_kg: float = 55.0  #: hull mass m (kg), PVS
+    payload_mass_kg: float = 25.0  #: payload mp (kg), PVS
+    hull_cg_x_m: float = 0.2  #: hull CG ahead of CO (m), PVS rg = [0.2, 0, -0.2]
+    payload_x_m: float = 0.05  #: payload x ahead of CO (m), PVS rp = [0.05, 0, -0.35]
+    yaw_gyration_ratio: float = 0.25  #: R66 / L, radius of gyration in yaw (-), PVS
+    added_mass_surge_ratio: float = 0.1  #: -X_udot / m (-), PVS "best practice"
+    added_mass_sway_ratio: float = 1.5  #: -Y_vdot / m (-), PVS
+    added_mass_yaw_ratio: float = 1.7  #: -N_rdot / Iz (-), PVS
+    # --- damping (PVS) ---
+    design_speed_mps: float = 6 * KNOT_MPS  #: Umax, max forward speed 6 kn (m/s), PVS
+    sway_time_constant_s: float = 1.0  #: T_sway, Y_v = -m22 / T_sway (s), PVS
+    yaw_time_constant_s: float = 1.0  #: T_yaw, N_r = -m33 / T_yaw (s), PVS
+    yaw_quadratic_factor: float = 10.0  #: N_rr = factor * N_r (s/rad), PVS
+    # --- cross-flow drag (F21 Ch. 6 strip theory; PVS crossFlowDrag) ---
+    water_density_kgpm3: float = 1025.0  #: rho (kg/m^3), PVS
+    pontoon_beam_m: float = 0.25  #: beam of one pontoon (m), PVS
+    pontoon_block_coefficient: float = 0.4  #: Cb of one pontoon (-), PVS
+    #: 2-D cross-flow Cd at B_pont/(2T) = 0.64 (-), Hoerner's curve as tabulated in PVS gnc.py
+    crossflow_cd_2d: float = 1.0
+    crossflow_strips: int = 10  #: number of strips in the cross-flow integral (-)
+    # --- propellers (PVS otter.py, bollard-pull tests) ---
+    propeller_y_m: float = 0.395  #: lateral offset of each propeller (m), PVS
+    k_pos_Ns2: float = 0.02216 / 2  #: forward thrust coefficient, one propeller (N s^2), PVS
+    k_neg_Ns2: float = 0.01289 / 2  #: reverse thrust coefficient, one propeller (N s^2), PVS
+    bollard_forward_N: float = 0.5 * 24.4 * G_MPS2  #: max forward thrust per prop (N), PVS
+    bollard_reverse_N: float = 0.5 * 13.6 * G_MPS2  #: max reverse thrust per prop (N), PVS
+    propeller_time_constant_s: float = 0.1  #: T_n, shaft-speed lag (s), PVS
+    # --- autopilots (tuned here) ---
+    speed_kp_1ps: float = 0.6  #: speed PI proportional gain, acceleration per m/s (1/s)
+    speed_ki_1ps2: float = 0.08  #: speed PI integral gain (1/s^2)
+    speed_integrator_limit_m: float = 5.0  #: |z_u| limit (m)
+    speed_integration_band_mps: float = 0.2  #: integrate e_u only while |e_u| < band (m/s)
+    heading_kp_1ps: float = 1.0  #: heading PI proportional gain, r_d per rad (1/s)
+    heading_ki_1ps2: float = 0.05  #: heading PI integral gain (1/s^2)
+    heading_integrator_limit_rads: float = 2.0  #: |z_psi| limit (rad s)
+    yaw_rate_kp_1ps: float = 3.0  #: yaw-rate loop gain k_r (1/s)
+    max_yaw_rate_radps: float = 0.25  #: r_max of the heading loop (rad/s), ~14 deg/s
+    max_substep_s: float = 0.02  #: largest internal integration step (s)
+
+    def __post_init__(self):
+        names = [f.name for f in fields(self) if f.name != "crossflow_strips"]
+        _check_positive(self, names)
+        strips = self.crossflow_strips
+        if isinstance(strips, bool) or not isinstance(strips, (int, np.integer)) or strips < 1:
+            raise ScenarioError(f"OtterParams.crossflow_strips must be an int >= 1, got {strips!r}")
+
+    # ---- derived quantities (F21 Ch. 3-6; values follow PVS otter.py) ----
+    @property
+    def mass_kg(self) -> float:
+        """Total rigid-body mass m + mp (kg)."""
+        return self.hull_mass_kg + self.payload_mass_kg
+
+    @property
+    def cg_x_m(self) -> float:
+        """x of the CG corrected for the payload (m), PVS: (m rg + mp rp) / (m + mp)."""
+        return (self.hull_mass_kg * self.hull_cg_x_m
+                + self.payload_mass_kg * self.payload_x_m) / self.mass_kg
+
+    @property
+    def draft_m(self) -> float:
+        """Draft T = nabla / (2 Cb B_pont L) (m), PVS (two pontoons)."""
+        nabla = self.mass_kg / self.water_density_kgpm3
+        return nabla / (2.0 * self.pontoon_block_coefficient * self.pontoon_beam_m
+                        * self.length_m)
+
+    @property
+    def yaw_inertia_kgm2(self) -> float:
+        """Ig_zz = m R66^2 + m xg^2 + mp xp^2 (kg m^2), as PVS builds Ig (yg = yp = 0)."""
+        r66 = self.yaw_gyration_ratio * self.length_m
+        m = self.hull_mass_kg
+        return m * r66**2 + m * self.cg_x_m**2 + self.payload_mass_kg * self.payload_x_m**2
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """3x3 M = M_RB + M_A at CO (kg, kg m, kg m^2); M_RB = H^T M_RB,CG H (F21 Ch. 3)."""
+        m = self.mass_kg
+        xg = self.cg_x_m
+        iz = self.yaw_inertia_kgm2
+        m11 = m + self.added_mass_surge_ratio * self.hull_mass_kg
+        m22 = m + self.added_mass_sway_ratio * self.hull_mass_kg
+        m23 = m * xg
+        m33 = iz + m * xg**2 + self.added_mass_yaw_ratio * iz
+        return np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
+
+    @property
+    def linear_damping(self) -> np.ndarray:
+        """(d11, d22, d33): X_u = -2 bollard / Umax, Y_v = -m22/T_sway, N_r = -m33/T_yaw."""
+        mm = self.mass_matrix
+        return np.array([
+            2.0 * self.bollard_forward_N / self.design_speed_mps,
+            mm[1, 1] / self.sway_time_constant_s,
+            mm[2, 2] / self.yaw_time_constant_s,
+        ])
+
+    @property
+    def max_speed_mps(self) -> float:
+        """Steady surge speed at full forward thrust, 2 T_fwd / d11 (m/s) (= Umax)."""
+        return 2.0 * self.bollard_forward_N / self.linear_damping[0]
+
+    @property
+    def n_max_radps(self) -> float:
+        """Max forward shaft speed sqrt(T_fwd / k_pos) (rad/s), PVS n_max ~ 104 rad/s."""
+        return math.sqrt(self.bollard_forward_N / self.k_pos_Ns2)
+
+    @property
+    def n_min_radps(self) -> float:
+        """Max reverse shaft speed -sqrt(T_rev / k_neg) (rad/s), PVS n_min ~ -102 rad/s."""
+        return -math.sqrt(self.bollard_reverse_N / self.k_neg_Ns2)
+
+    def as_array(self) -> np.ndarray:
+        """float64 array for the numba kernel; indices are the ``P_*`` constants of this
+        module: [0-3] m11, m22, m23, m33; [4-7] d11, d22, d33, n_rr (= factor * d33);
+        [8] cross-flow coefficient 0.5 rho T Cd (kg/m^2); [9] L; [10] propeller lever l;
+        [11-15] k_pos, k_neg, T_fwd, T_rev, T_n; [16-19] kp_u, ki_u, z_u limit, e_u band;
+        [20-24] kp_psi, ki_psi, z_psi limit, k_r, r_max; [25] max sub-step; [26] strips."""
+        mm = self.mass_matrix
+        d = self.linear_damping
+        cf = 0.5 * self.water_density_kgpm3 * self.draft_m * self.crossflow_cd_2d
+        arr = np.array([
+            mm[0, 0], mm[1, 1], mm[1, 2], mm[2, 2],
+            d[0], d[1], d[2], self.yaw_quadratic_factor * d[2],
+            cf, self.length_m, self.propeller_y_m,
+            self.k_pos_Ns2, self.k_neg_Ns2, self.bollard_forward_N, self.bollard_reverse_N,
+            self.propeller_time_constant_s,
+            self.speed_kp_1ps, self.speed_ki_1ps2, self.speed_integrator_limit_m,
+            self.speed_integration_band_mps,
+            self.heading_kp_1ps, self.heading_ki_1ps2, self.heading_integrator_limit_rads,
+            self.yaw_rate_kp_1ps, self.max_yaw_rate_radps,
+            self.max_substep_s, float(self.crossflow_strips),
+        ], dtype=np.float64)
+        return arr
+
+
+@numba.njit(cache=True, inline="always")
+def _thrust(n, k_pos, k_neg):
+    """Propeller thrust T = k n |n| (N), k_pos forward, k_neg reverse (PVS)."""
+    if n > 0.0:
+        return k_pos * n * n
+    return -k_neg * n * n
+
+
+@numba.njit(cache=True, inline="always")
+def _shaft_speed(t, k_pos, k_neg):
+    """Inverse of ``_thrust``: n = sign(T) sqrt(|T| / k) (rad/s)."""
+    if t >= 0.0:
+        return math.sqrt(t / k_pos)
+    return -math.sqrt(-t / k_neg)
+
+
+@numba.njit(cache=True)
+def _accelerations(u, v, r, t_port, t_stbd, p):
+    """nu_r' from M nu_r' = tau - C(nu_r) nu_r - D nu_r - d_nl(nu_r) (3-DOF, F21 Ch. 6)."""
+    m11 = p[P_M11]
+    m22 = p[P_M22]
+    m23 = p[P_M23]
+    m33 = p[P_M33]
+    # cross-flow drag by strip theory (F21 Ch. 6), midpoint rule over the length
+    ns = int(p[P_NSTRIPS])
+    length = p[P_LEN]
+    dx = length / ns
+    yh = 0.0
+    nh = 0.0
+    for j in range(ns):
+        xs = -0.5 * length + (j + 0.5) * dx
+        vs = v + xs * r
+        q = abs(vs) * vs * dx
+        yh -= q
+        nh -= xs * q
+    yh *= p[P_CF]
+    nh *= p[P_CF]
+    lever = p[P_LEVER]
+    x_force = t_port + t_stbd - p[P_D11] * u + (m22 * v + m23 * r) * r
+    y_force = -p[P_D22] * v - m11 * u * r + yh
+    n_force = (lever * (t_stbd - t_port) - p[P_D33] * r - p[P_NRR] * abs(r) * r + nh
+               - (m22 * v + m23 * r) * u + m11 * u * v)
+    udot = x_force / m11
+    det = m22 * m33 - m23 * m23
+    vdot = (m33 * y_force - m23 * n_force) / det
+    rdot = (m22 * n_force - m23 * y_force) / det
+    return udot, vdot, rdot
+
+
+@numba.njit(cache=True)
+def otter_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
+    """Advance all N Otters by ``dt_s`` in place: autopilots + allocation + 3-DOF dynamics.
+
+    ``currents`` is (1, 2) (same for all) or (N, 2) (per vehicle), east/north m/s. The step
+    is split into ``ceil(dt_s / max_substep)`` sub-steps; each runs the controllers, the
+    exact first-order propeller lag and a midpoint (RK2) step of the rigid-body dynamics.
+    """
+    n_veh = state.shape[0]
+    per_vehicle = currents.shape[0] == n_veh and n_veh > 1
+    n_sub = max(1, int(math.ceil(dt_s / p[P_HMAX] - 1e-9)))
+    h = dt_s / n_sub
+    k_pos = p[P_KPOS]
+    k_neg = p[P_KNEG]
+    t_fwd = p[P_T_FWD]
+    t_rev = p[P_T_REV]
+    a_n = -math.expm1(-h / p[P_TN])  # exact discretisation of n' = (n_cmd - n) / T_n
+    m11 = p[P_M11]
+    m33 = p[P_M33]
+    lever = p[P_LEVER]
+    d_half_max = 0.5 * (t_fwd + t_rev)
+    for i in range(n_veh):
+        kc = i if per_vehicle else 0
+        ce = currents[kc, 0]
+        cn = currents[kc, 1]
+        x = state[i, COL_X]
+        y = state[i, COL_Y]
+        psi = state[i, COL_PSI]
+        u = state[i, COL_U]
+        v = state[i, COL_V]
+        r = state[i, COL_R]
+        n_p = state[i, COL_N_PORT]
+        n_s = state[i, 7]
+        z_psi = state[i, COL_Z_PSI]
+        z_u = state[i, COL_Z_U]
+        on = active[i]
+        uref = speed_ref[i]
+        psiref = heading_ref[i]
+        for _ in range(n_sub):
+            if on:
+                # --- speed PI with steady-state feedforward (X_ff = d11 u_ref) ---
+                e_u = uref - u
+                x_cmd = p[P_D11] * uref + m11 * (p[P_KP_U] * e_u + p[P_KI_U] * z_u)
+                # --- PI auto-heading with yaw-rate loop; error wrapped to [-pi, pi) ---
+                e_psi = _wrap(psiref - psi)
+                rd_raw = p[P_KP_PSI] * e_psi + p[P_KI_PSI] * z_psi
+                rmax = p[P_RMAX]
+                rd = min(max(rd_raw, -rmax), rmax)
+                n_cmd = (m33 * p[P_KR] * (rd - r) + p[P_D33] * rd
+                         + p[P_NRR] * abs(rd) * rd)
+                # --- allocation, yaw priority: T_p = c - d, T_s = c + d ---
+                d = n_cmd / (2.0 * lever)
+                d_sat = min(max(d, -d_half_max), d_half_max)
+                c = 0.5 * x_cmd
+                c_hi = t_fwd - abs(d_sat)
+                c_lo = -t_rev + abs(d_sat)
+                c_sat = min(max(c, c_lo), c_hi)
+                tp_cmd = c_sat - d_sat
+                ts_cmd = c_sat + d_sat
+                # --- anti-windup: conditional integration + limits ---
+                u_sat = (c > c_hi and e_u > 0.0) or (c < c_lo and e_u < 0.0)
+                if abs(e_u) < p[P_ZU_BAND] and not u_sat:
+                    z_u = min(max(z_u + h * e_u, -p[P_ZU_MAX]), p[P_ZU_MAX])
+                yaw_sat = (rd_raw > rmax and e_psi > 0.0) or (rd_raw < -rmax and e_psi < 0.0)
+                yaw_sat = yaw_sat or (d != d_sat and d * e_psi > 0.0)
+                if not yaw_sat:
+                    z_psi = min(max(z_psi + h * e_psi, -p[P_ZPSI_MAX]), p[P_ZPSI_MAX])
+                np_cmd = _shaft_speed(tp_cmd, k_pos, k_neg)
+                ns_cmd = _shaft_speed(ts_cmd, k_pos, k_neg)
+            else:
+                np_cmd = 0.0
+                ns_cmd = 0.0
+                z_u = 0.0
+                z_psi = 0.0
+            # --- propeller dynamics (exact first-order lag, stays within limits) ---
+            n_p += (np_cmd - n_p) * a_n
+            n_s += (ns_cmd - n_s) * a_n
+            t_p = _thrust(n_p, k_pos, k_neg)
+            t_s = _thrust(n_s, k_pos, k_neg)
+            # --- rigid-body dynamics: midpoint (RK2), thrust held over the sub-step ---
+            du1, dv1, dr1 = _accelerations(u, v, r, t_p, t_s, p)
+            um = u + 0.5 * h * du1
+            vm = v + 0.5 * h * dv1
+            rm = r + 0.5 * h * dr1
+            psim = psi + 0.5 * h * r
+            du2, dv2, dr2 = _accelerations(um, vm, rm, t_p, t_s, p)
+            cps = math.cos(psim)
+            sps = math.sin(psim)
+            x += h * (um * cps - vm * sps + ce)
+            y += h * (um * sps + vm * cps + cn)
+            psi = _wrap(psi + h * rm)
+            u += h * du2
+            v += h * dv2
+            r += h * dr2
+        state[i, COL_X] = x
+        state[i, COL_Y] = y
+        state[i, COL_PSI] = psi
+        state[i, COL_U] = u
+        state[i, COL_V] = v
+        state[i, COL_R] = r
+        state[i, COL_N_PORT] = n_p
+        state[i, COL_N_STBD] = n_s
+        state[i, COL_Z_PSI] = z_psi
+        state[i, COL_Z_U] = z_u
+
+
+def otter_thrust(state: np.ndarray, params: OtterParams | None = None) -> np.ndarray:
+    """Actual propeller thrusts (N, 2) [port, starboard] in newtons from an Otter state."""
+    params = OtterParams() if params is None else params
+    n = np.asarray(state, dtype=np.float64)[:, [COL_N_PORT, COL_N_STBD]]
+    return np.where(n > 0.0, params.k_pos_Ns2 * n * n, -params.k_neg_Ns2 * n * n)

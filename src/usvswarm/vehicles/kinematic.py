@@ -1,0 +1,143 @@
+"""Kinematic USV: paper Eq. (2)-(3) with first-order speed and heading lags.
+
+State columns (float64 (N, 6)), shared by every model in ``usvswarm.vehicles``:
+
+====  =========  ==========================================================
+col   name       meaning
+====  =========  ==========================================================
+0     x_m        east position, map frame (m)
+1     y_m        north position, map frame (m)
+2     psi_rad    heading, east = 0, counter-clockwise positive, in [-pi, pi)
+3     u_mps      surge speed through the water (m/s)
+4     v_mps      sway speed through the water (m/s); always 0 here
+5     r_radps    yaw rate (rad/s) applied over the last step
+====  =========  ==========================================================
+
+Model (Eq. 2 with v_r = 0, Eq. 3)::
+
+    x' = u cos psi + c_e,   y' = u sin psi + c_n,   psi' = r
+    u' = (u_ref - u) / tau_speed
+    r  = sat(wrap(psi_ref - psi) / tau_heading, max_yaw_rate)
+
+The lags are integrated exactly over a step (exponential), position with the mid-step
+speed and heading, so a vehicle at rest in the water drifts at exactly the current velocity.
+Inactive vehicles get ``u_ref = 0`` and ``r = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numba
+import numpy as np
+
+from usvswarm.errors import ScenarioError
+
+__all__ = [
+    "KinematicParams",
+    "kinematic_step",
+    "KIN_NX",
+    "COL_X",
+    "COL_Y",
+    "COL_PSI",
+    "COL_U",
+    "COL_V",
+    "COL_R",
+]
+
+COL_X, COL_Y, COL_PSI, COL_U, COL_V, COL_R = 0, 1, 2, 3, 4, 5
+KIN_NX = 6
+
+# params_array indices
+KP_TAU_SPEED = 0
+KP_TAU_HEADING = 1
+KP_MAX_YAW_RATE = 2
+KP_MAX_SPEED = 3
+KP_LEN = 4
+
+TWO_PI = 2.0 * math.pi
+
+
+def _check_positive(obj, names):
+    for name in names:
+        val = getattr(obj, name)
+        try:
+            fval = float(val)
+        except (TypeError, ValueError):
+            raise ScenarioError(
+                f"{type(obj).__name__}.{name} must be a number, got {val!r}"
+            ) from None
+        if not (math.isfinite(fval) and fval > 0.0):
+            raise ScenarioError(f"{type(obj).__name__}.{name} must be finite and > 0, got {val!r}")
+        object.__setattr__(obj, name, fval)
+
+
+@dataclass(frozen=True)
+class KinematicParams:
+    """Parameters of the kinematic model (paper Eq. 2-3 plus first-order lags).
+
+    All defaults are project choices (issue #3); the paper gives no lag values.
+    ``max_speed_mps`` = 3.0 m/s matches the Otter's top speed (~6 kn, Fossen 2021).
+    """
+
+    tau_speed_s: float = 1.0  #: surge-speed lag time constant (s)
+    tau_heading_s: float = 1.0  #: heading lag time constant (s)
+    max_yaw_rate_radps: float = 0.5  #: yaw-rate limit (rad/s)
+    max_speed_mps: float = 3.0  #: |speed_ref| is clipped to this (m/s)
+
+    def __post_init__(self):
+        _check_positive(self, [f.name for f in fields(self)])
+
+    def as_array(self) -> np.ndarray:
+        """float64 array: [0] tau_speed_s, [1] tau_heading_s, [2] max_yaw_rate_radps,
+        [3] max_speed_mps."""
+        return np.array(
+            [self.tau_speed_s, self.tau_heading_s, self.max_yaw_rate_radps, self.max_speed_mps],
+            dtype=np.float64,
+        )
+
+
+@numba.njit(cache=True, inline="always")
+def _wrap(a):
+    """Wrap an angle (rad) to [-pi, pi)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+@numba.njit(cache=True)
+def kinematic_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
+    """Advance all N vehicles of the kinematic model by ``dt_s`` in place (Eq. 2-3).
+
+    ``currents`` is (1, 2) (same current for all) or (N, 2) (per vehicle), east/north m/s.
+    """
+    n = state.shape[0]
+    per_vehicle = currents.shape[0] == n and n > 1
+    tau_u = p[KP_TAU_SPEED]
+    tau_h = p[KP_TAU_HEADING]
+    rmax = p[KP_MAX_YAW_RATE]
+    umax = p[KP_MAX_SPEED]
+    a_u = -math.expm1(-dt_s / tau_u)  # 1 - exp(-dt/tau), exact first-order lag
+    a_h = -math.expm1(-dt_s / tau_h)
+    dpsi_max = rmax * dt_s
+    for i in range(n):
+        k = i if per_vehicle else 0
+        ce = currents[k, 0]
+        cn = currents[k, 1]
+        u = state[i, COL_U]
+        psi = state[i, COL_PSI]
+        if active[i]:
+            uref = min(max(speed_ref[i], -umax), umax)
+            err = _wrap(heading_ref[i] - psi)
+        else:
+            uref = 0.0
+            err = 0.0
+        u_new = u + (uref - u) * a_u
+        dpsi = min(max(err * a_h, -dpsi_max), dpsi_max)
+        psi_mid = psi + 0.5 * dpsi
+        u_mid = 0.5 * (u + u_new)
+        state[i, COL_X] += dt_s * (u_mid * math.cos(psi_mid) + ce)
+        state[i, COL_Y] += dt_s * (u_mid * math.sin(psi_mid) + cn)
+        state[i, COL_PSI] = _wrap(psi + dpsi)
+        state[i, COL_U] = u_new
+        state[i, COL_V] = 0.0
+        state[i, COL_R] = dpsi / dt_s

@@ -1,0 +1,96 @@
+"""Bad input: exit code 2 and one line naming what and where; never a traceback."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "usvswarm.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def assert_one_line_error(res, *needles):
+    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
+    lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    for n in needles:
+        assert n in lines[0], lines[0]
+
+
+def test_unknown_scenario(tmp_path):
+    assert_one_line_error(run_cli("run", "nowhere.toml", "--out", str(tmp_path / "o")), "nowhere.toml")
+
+
+def test_bad_scenario_key(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('[swarm]\nalpha = "x"\n')
+    assert_one_line_error(run_cli("run", str(f), "--out", str(tmp_path / "o")), "swarm.alpha")
+
+
+def test_plan_map_not_an_image(tmp_path):
+    f = tmp_path / "map.png"
+    f.write_text("not an image")
+    res = run_cli("plan", "--map", str(f), "--resolution-m", "3", "--start", "1,1", "--goal", "5,5",
+                  "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "map.png")
+
+
+def test_plan_negative_resolution(tmp_path):
+    f = tmp_path / "m.npy"
+    np.save(f, np.zeros((10, 10), bool))
+    res = run_cli("plan", "--map", str(f), "--resolution-m", "-3", "--start", "1,1", "--goal", "5,5",
+                  "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "-3")
+
+
+def test_plan_start_on_land(tmp_path):
+    land = np.zeros((40, 40), bool)
+    land[:, :10] = True
+    f = tmp_path / "m.npy"
+    np.save(f, land)
+    res = run_cli("plan", "--map", str(f), "--resolution-m", "1", "--start", "5,20",
+                  "--goal", "35,20", "--safety-m", "3", "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "start", "land")
+
+
+def test_plan_start_in_safety_zone_reports_nearest(tmp_path):
+    land = np.zeros((40, 40), bool)
+    land[:, :10] = True
+    f = tmp_path / "m.npy"
+    np.save(f, land)
+    res = run_cli("plan", "--map", str(f), "--resolution-m", "1", "--start", "11.5,20",
+                  "--goal", "35,20", "--safety-m", "5", "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "start", "from land")
+
+
+def test_plan_no_path(tmp_path):
+    land = np.zeros((40, 40), bool)
+    land[:, 18:22] = True
+    f = tmp_path / "m.npy"
+    np.save(f, land)
+    res = run_cli("plan", "--map", str(f), "--resolution-m", "1", "--start", "5,20",
+                  "--goal", "35,20", "--safety-m", "1", "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "path")
+
+
+@pytest.mark.parametrize("flag,value", [("--start", "abc"), ("--start-px", "1,2,3")])
+def test_plan_bad_point(tmp_path, flag, value):
+    res = run_cli("plan", flag, value, "--goal", "5,5", "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, flag)
+
+
+def test_argparse_errors_are_one_line():
+    assert_one_line_error(run_cli("run"), "scenario")
+
+
+def test_existing_out_not_overwritten(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "keep.txt").write_text("x")
+    res = run_cli("run", "paper-eq1", "--out", str(out))
+    assert_one_line_error(res, "not empty")
+    assert (out / "keep.txt").read_text() == "x"

@@ -1,0 +1,80 @@
+"""A real sweep: the CLI on a tiny open-water scenario (kinematic USVs), 2 x 2 runs on Dask.
+
+Determinism: each row equals the metrics of running its resolved scenario directly through
+``usvswarm.pipeline.run_scenario`` (so the per-worker plan cache changes nothing).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+pytest.importorskip("usvswarm.sim.engine")
+
+TINY = """
+name = "tiny-open-water"
+[map]
+source = "open-water"
+resolution_m = 2.0
+size_px = [80, 80]
+[planner]
+start_m = [20.0, 40.0]
+goal_m = [120.0, 90.0]
+safety_m = 0.0
+[vehicle]
+model = "kinematic"
+[initial]
+spacing_m = 8.0
+[sim]
+t_max_s = 40.0
+gps_noise_m = 0.3
+"""
+
+SWEEP = """
+name = "tiny"
+base = "tiny.toml"
+seeds = 2
+root_seed = 3
+[axes]
+n_vehicles = [2, 3]
+"""
+
+WALL = {"wall_time_s", "plan_wall_time_s", "sim_wall_time_s"}
+
+
+def test_real_sweep_matches_direct_runs(tmp_path):
+    from usvswarm.cli import main
+    from usvswarm.pipeline import run_scenario
+    from usvswarm.sweep import flatten_metrics, load_runs, load_sweep, plan_runs
+
+    (tmp_path / "tiny.toml").write_text(TINY)
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP)
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--out", str(out), "--workers", "2", "--no-progress"]) == 0
+    df = load_runs(out / "runs.csv").set_index("run_id")
+    assert len(df) == 4 and (df.status == "ok").all(), df.get("error")
+    assert (out / "runs.parquet").exists() and (out / "summary.html").exists()
+
+    runs = plan_runs(load_sweep(sweep))
+    seeds = {r.seed for r in runs}
+    assert len(seeds) == 2
+    for run in (runs[0], runs[3]):
+        direct = flatten_metrics(run_scenario(run.scenario, tmp_path / "direct",
+                                              write=False).metrics)
+        row = df.loc[run.run_id]
+        assert row.seed == run.seed == direct["seed"]
+        for key, value in direct.items():
+            if key in WALL or key == "seed":
+                continue
+            got = row[key]
+            if value is None or (isinstance(value, float) and math.isnan(value)):
+                assert got is None or got != got, key
+            elif isinstance(value, float):
+                assert float(got) == pytest.approx(value, rel=1e-12, abs=1e-12), key
+            else:
+                assert got == value, key
+    # the noise draws differ between the two seeds of one axis point
+    a, b = df.loc[runs[0].run_id], df.loc[runs[1].run_id]
+    assert a.centroid_xte_rms_m != b.centroid_xte_rms_m
