@@ -120,8 +120,8 @@ def main(argv=None):
     astar(warm, (0, 0), (7, 7), 1.0, current_en=CURRENT_EN, speed_mps=1.0)
 
     head = (
-        f"{'map':<22}{'cells':>10}{'ours ms':>10}{'exp':>8}{'cur ms':>10}{'pyastar ms':>12}{'ratio':>8}"
-        f"{'skimage ms':>12}{'ratio':>8}   cost m: ours / pyastar2d / skimage"
+        f"{'map':<22}{'cells':>10}{'ours ms':>10}{'exp':>8}{'cur ms':>10}"
+        f"{'pyastar ms':>12}{'ratio':>8}{'skimage ms':>12}{'ratio':>8}   cost m: ours / pyastar2d / skimage"
     )
     print(head)
     print("-" * len(head))
@@ -135,9 +135,7 @@ def main(argv=None):
         res = grid.resolution_m
         t_ours, ours = timed(args.repeats, astar, trav, s, t, res)
         row = f"{grid.name:<22}{trav.size:>10}{1e3 * t_ours:>10.2f}{ours.expanded:>8}"
-        t_cur, _ = timed(
-            args.repeats, astar, trav, s, t, res, current_en=CURRENT_EN, speed_mps=1.0
-        )
+        t_cur, _ = timed(args.repeats, astar, trav, s, t, res, current_en=CURRENT_EN, speed_mps=1.0)
         row += f"{1e3 * t_cur:>10.1f}"
         costs = [f"{ours.cost:.2f}"]
         if pyastar2d is not None:
@@ -154,11 +152,24 @@ def main(argv=None):
         if route_through_array is not None:
             cost_img = np.where(trav, 1.0, 1e9)
             t_sk, (path, _) = timed(
-                args.repeats, route_through_array, cost_img, s, t,
-                fully_connected=True, geometric=True,
+                args.repeats,
+                route_through_array,
+                cost_img,
+                s,
+                t,
+                fully_connected=True,
+                geometric=True,
             )
             row += f"{1e3 * t_sk:>12.2f}{t_sk / t_ours:>8.1f}"
-            costs.append(f"{octile_length_m(path, res):.2f}")
+            sk_len = octile_length_m(path, res)
+            costs.append(
+                f"{sk_len:.2f}"
+                + (
+                    " (ours optimal)"
+                    if abs(sk_len - ours.cost) < 1e-6 * sk_len
+                    else " (OURS NOT OPTIMAL)"
+                )
+            )
         else:
             row += f"{'-':>12}{'-':>8}"
             costs.append("-")

@@ -74,8 +74,14 @@ class Plan:
         """The map, safety zone, cell path, waypoints and smooth path (plan.png)."""
         from usvswarm.viz.figures import plot_plan
 
-        cells_xy = self.grid.cells_to_xy(self.route.cells) if self.route is not None else None
-        return plot_plan(self.grid, self.traversable, cells_xy, self.waypoints_xy, self.path,
+        cells_xy = (self.grid.cells_to_xy(self.route.cells) if self.route is not None
+                    else np.zeros((0, 2)))
+        trav = self.traversable
+        if trav is None:
+            from usvswarm.planning.cost import traversable_mask
+
+            trav = traversable_mask(self.grid, self.safety_m)
+        return plot_plan(self.grid, trav, cells_xy, self.waypoints_xy, self.path,
                          self.safety_m, self.start_xy, self.goal_xy)
 
     def to_json(self) -> dict:

@@ -37,9 +37,21 @@ def _modules():
         yield name, f
 
 
-def _imports(path: Path):
+def _module_level_nodes(tree):
+    """Every node outside function bodies (lazy imports inside functions are allowed)."""
+    stack = list(tree.body)
+    while stack:
+        node = stack.pop()
+        yield node
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        stack.extend(ast.iter_child_nodes(node))
+
+
+def _imports(path: Path, module_level_only: bool = True):
     tree = ast.parse(path.read_text())
-    for node in ast.walk(tree):
+    nodes = _module_level_nodes(tree) if module_level_only else ast.walk(tree)
+    for node in nodes:
         if isinstance(node, ast.Import):
             for a in node.names:
                 yield a.name
@@ -61,7 +73,7 @@ def test_nothing_imports_cli():
     for name, path in _modules():
         if name == "usvswarm.cli":
             continue
-        assert "usvswarm.cli" not in set(_imports(path)), name
+        assert "usvswarm.cli" not in set(_imports(path, module_level_only=False)), name
 
 
 def test_import_is_light():

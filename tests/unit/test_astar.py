@@ -30,7 +30,8 @@ def assert_valid(res, mask, s, t):
 
 # --- length cost (jump-point search) ----------------------------------------------------
 @pytest.mark.parametrize(
-    "s, t", [((0, 0), (0, 9)), ((0, 0), (9, 9)), ((9, 0), (0, 9)), ((2, 1), (7, 9)), ((5, 5), (5, 4))]
+    "s, t",
+    [((0, 0), (0, 9)), ((0, 0), (9, 9)), ((9, 0), (0, 9)), ((2, 1), (7, 9)), ((5, 5), (5, 4))],
 )
 def test_open_grid_cost_is_octile_distance(s, t):
     mask = np.ones((10, 10), bool)
@@ -87,10 +88,14 @@ def test_no_path_raises():
 def test_blocked_or_off_map_cells_raise():
     mask = np.ones((5, 5), bool)
     mask[2, 2] = False
-    with pytest.raises(BlockedEndpointError, match=r"goal cell \(row 2, col 2\) is not traversable"):
+    with pytest.raises(
+        BlockedEndpointError, match=r"goal cell \(row 2, col 2\) is not traversable"
+    ):
         astar(mask, (0, 0), (2, 2), 1.0)
     with pytest.raises(BlockedEndpointError, match=r"start cell \(row -1, col 0\) is off the map"):
         astar(mask, (-1, 0), (4, 4), 1.0)
+    with pytest.raises(PlanningError, match=r"start must be a \(row, col\) pair of integers"):
+        astar(mask, (0.5, 0), (4, 4), 1.0)
     with pytest.raises(PlanningError, match="resolution"):
         astar(mask, (0, 0), (4, 4), 0.0)
     with pytest.raises(PlanningError, match="2-D"):
@@ -185,7 +190,15 @@ def test_current_errors_name_the_values():
     with pytest.raises(PlanningError, match="finite"):
         astar(mask, (0, 0), (3, 3), 1.0, current_en=(np.nan, 0.0), speed_mps=1.0)
     with pytest.raises(PlanningError, match="not both"):
-        astar(mask, (0, 0), (3, 3), 1.0, current_en=(0, 0), current_field=np.zeros((2, 4, 4)), speed_mps=1)
+        astar(
+            mask,
+            (0, 0),
+            (3, 3),
+            1.0,
+            current_en=(0, 0),
+            current_field=np.zeros((2, 4, 4)),
+            speed_mps=1,
+        )
     with pytest.raises(PlanningError, match=r"shape \(4, 4\)"):
         astar(mask, (0, 0), (3, 3), 1.0, current_field=np.zeros((2, 3, 3)), speed_mps=1)
     with pytest.raises(PlanningError, match="every traversable cell"):
@@ -233,7 +246,9 @@ def test_plan_route_endpoint_inside_safety_zone_message(island_map):
     assert "\n" not in msg
     assert msg.startswith("start (x 109.8 m, y 127.8 m; cell row 24, col 30)")
     assert "is 3.6 m from land, safety 18.0 m" in msg
-    nx, ny = map(float, re.search(r"nearest admissible point \(x ([\d.]+) m, y ([\d.]+) m\)", msg).groups())
+    nx, ny = map(
+        float, re.search(r"nearest admissible point \(x ([\d.]+) m, y ([\d.]+) m\)", msg).groups()
+    )
     r, c = g.xy_to_cell(nx, ny)
     mask = traversable_mask(g, 18.0)
     assert mask[r, c]
@@ -245,9 +260,13 @@ def test_plan_route_endpoint_inside_safety_zone_message(island_map):
 def test_plan_route_endpoint_on_land_and_off_map(island_map):
     g = island_map
     land_xy = g.cell_center(30, 30)
-    with pytest.raises(BlockedEndpointError, match=r"^goal .* is on land; nearest admissible point"):
+    with pytest.raises(
+        BlockedEndpointError, match=r"^goal .* is on land; nearest admissible point"
+    ):
         plan_route(g, (5.0, 5.0), land_xy, safety_m=18.0)
-    with pytest.raises(BlockedEndpointError, match=r"^start \(x -10\.0 m, y 5\.0 m; .*is off the map"):
+    with pytest.raises(
+        BlockedEndpointError, match=r"^start \(x -10\.0 m, y 5\.0 m; .*is off the map"
+    ):
         plan_route(g, (-10.0, 5.0), (5.0, 5.0), safety_m=18.0)
     with pytest.raises(PlanningError, match="finite"):
         plan_route(g, (np.nan, 5.0), (5.0, 5.0))
@@ -255,14 +274,20 @@ def test_plan_route_endpoint_on_land_and_off_map(island_map):
 
 def test_plan_route_no_admissible_cell_at_all():
     g = GridMap(np.pad(np.zeros((5, 5), bool), 1, constant_values=True), 1.0)
-    with pytest.raises(BlockedEndpointError, match="no admissible cell on the map with safety 72.0 m"):
+    with pytest.raises(
+        BlockedEndpointError, match="no admissible cell on the map with safety 72.0 m"
+    ):
         plan_route(g, (3.0, 3.0), (4.0, 4.0))
 
 
 def test_plan_route_with_current_and_caching(island_map):
     g = island_map
-    a = plan_route(g, (5.0, 5.0), (210.0, 210.0), safety_m=18.0, current_en=(0.2, 0.1), speed_mps=1.0)
-    b = plan_route(g, (5.0, 5.0), (210.0, 210.0), safety_m=18.0, current_en=(0.2, 0.1), speed_mps=1.0)
+    a = plan_route(
+        g, (5.0, 5.0), (210.0, 210.0), safety_m=18.0, current_en=(0.2, 0.1), speed_mps=1.0
+    )
+    b = plan_route(
+        g, (5.0, 5.0), (210.0, 210.0), safety_m=18.0, current_en=(0.2, 0.1), speed_mps=1.0
+    )
     assert a.cost_unit == "s" and a.cost == b.cost
     assert np.array_equal(a.cells, b.cells)
 
@@ -270,3 +295,29 @@ def test_plan_route_with_current_and_caching(island_map):
 def test_nearest_admissible_xy_on_admissible_point_is_its_cell_centre(island_map):
     mask = traversable_mask(island_map, 18.0)
     assert nearest_admissible_xy(island_map, mask, 5.0, 5.0) == island_map.cell_center(58, 1)
+
+
+# --- heuristic of the current-aware search ----------------------------------------------
+@pytest.mark.parametrize("c_en", [(0.0, 0.0), (0.3, -0.2), (-0.7, 0.5), (0.0, 0.95)])
+def test_free_space_heuristic_is_exact_and_consistent(c_en):
+    from usvswarm.planning.astar import _free_space_vertices
+    from usvswarm.planning.cost import MOVES_RC, move_costs
+
+    cost8 = move_costs(2.0, c_en, 1.0) if any(c_en) else move_costs(2.0)
+    verts = _free_space_vertices(cost8)
+
+    def h(de, dn):
+        return max(0.0, float((verts @ np.array([de, dn], float)).max()))
+
+    if not any(c_en):
+        assert h(5, 2) == pytest.approx(2.0 * octile(5, 2))
+    rng = np.random.default_rng(0)
+    for de, dn in rng.integers(-15, 16, size=(40, 2)):
+        # consistency: h(n) <= c(n, m) + h(m) for each of the 8 moves
+        for k, (dr, dc) in enumerate(MOVES_RC):
+            assert h(de, dn) <= cost8[k] + h(de - dc, dn + dr) + 1e-9
+    # exact on an open grid: A* cost equals h(start)
+    mask = np.ones((16, 16), bool)
+    kw = {"current_en": c_en, "speed_mps": 1.0}
+    res = astar(mask, (15, 0), (3, 12), 2.0, **kw)
+    assert res.cost == pytest.approx(h(12, 12), rel=1e-9)

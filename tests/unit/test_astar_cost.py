@@ -70,9 +70,7 @@ def test_ground_speed_analytic():
 
 
 @settings(max_examples=60, deadline=None)
-@given(
-    st.floats(0, 2 * math.pi), st.floats(0, 0.99), st.floats(0, 2 * math.pi), st.floats(0.1, 5)
-)
+@given(st.floats(0, 2 * math.pi), st.floats(0, 0.99), st.floats(0, 2 * math.pi), st.floats(0.1, 5))
 def test_ground_speed_closes_the_current_triangle(th_d, frac, th_c, v):
     # heading through water h with |h| = V such that h + c is parallel to d with speed Vg
     d = np.array([math.cos(th_d), math.sin(th_d)])

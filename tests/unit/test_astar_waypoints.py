@@ -58,6 +58,8 @@ def test_short_paths_and_bad_input():
     mask = np.ones((3, 3), bool)
     assert prune_waypoints(np.array([[1, 1]]), mask).tolist() == [[1, 1]]
     assert prune_waypoints(np.array([[0, 0], [1, 1]]), mask).tolist() == [[0, 0], [1, 1]]
+    mask[0, 1] = False  # a single corner-cutting move goes round the blocked corner
+    assert prune_waypoints(np.array([[0, 0], [1, 1]]), mask).tolist() == [[0, 0], [1, 0], [1, 1]]
     with pytest.raises(PlanningError, match="shape"):
         prune_waypoints(np.zeros((3, 3), int), mask)
     with pytest.raises(PlanningError, match=r"row 5, col 0"):

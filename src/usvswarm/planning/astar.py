@@ -19,6 +19,7 @@ stamp buffers reused between queries (a query-id stamp replaces clearing the buf
 
 from __future__ import annotations
 
+import enum
 import math
 import threading
 from collections import OrderedDict
@@ -38,9 +39,19 @@ from usvswarm.planning.cost import (
     traversable_mask,
 )
 
-__all__ = ["AStarResult", "astar", "plan_route", "nearest_admissible_xy"]
+__all__ = ["AStarResult", "CostModel", "astar", "plan_route", "nearest_admissible_xy"]
 
 SQRT2 = math.sqrt(2.0)
+_DROW = np.ascontiguousarray(MOVES_RC[:, 0])
+_DCOL = np.ascontiguousarray(MOVES_RC[:, 1])
+
+
+class CostModel(enum.IntEnum):
+    """How a query is costed (chosen from the arguments of :func:`astar`)."""
+
+    LENGTH = 0  #: metres; jump-point search
+    UNIFORM_CURRENT = 1  #: seconds; A* with 8 per-move costs and the LP-dual heuristic
+    GRIDDED_CURRENT = 2  #: seconds; A* with the mean current of each move's end cells
 
 
 @dataclass(frozen=True)
@@ -104,7 +115,8 @@ def _heap_pop(heap, n):
             break
         r = best + 1
         if r < n and (
-            heap[r, 0] < heap[best, 0] or (heap[r, 0] == heap[best, 0] and heap[r, 1] > heap[best, 1])
+            heap[r, 0] < heap[best, 0]
+            or (heap[r, 0] == heap[best, 0] and heap[r, 1] > heap[best, 1])
         ):
             best = r
         bf = heap[best, 0]
@@ -317,10 +329,9 @@ def _jps_kernel(free, wp, start, goal, g, parent, stamp, base, heap):
 # numba: A* with per-move time costs (uniform or gridded current)
 # ---------------------------------------------------------------------------------------
 @numba.njit(cache=True)
-def _h_time(p, wp, gr, gc, hverts, hscale):
-    """Heuristic (s): max over LP-dual vertices of w.D, or hscale * |D| if no vertices."""
-    de = gc - p % wp
-    dn = p // wp - gr
+def _h_time(de, dn, hverts, hscale):
+    """Heuristic (s) for the displacement (de, dn) cells (east, north) to the goal: max over
+    LP-dual vertices of w.D, or hscale * |D| if there are no vertices."""
     if hverts.shape[0] == 0:
         return hscale * math.sqrt(de * de + dn * dn)
     best = 0.0
@@ -333,13 +344,31 @@ def _h_time(p, wp, gr, gc, hverts, hscale):
 
 @numba.njit(cache=True)
 def _astar_time_kernel(
-    free, wp, start, goal, offs, cost8, dir8, len8, fu, fv, speed, hverts, hscale,
-    g, parent, stamp, base, heap,
+    free,
+    wp,
+    start,
+    goal,
+    drow,
+    dcol,
+    cost8,
+    dir8,
+    len8,
+    fu,
+    fv,
+    speed,
+    hverts,
+    hscale,
+    g,
+    parent,
+    stamp,
+    base,
+    heap,
 ):
     """A* on travel time. Uniform current: ``cost8`` (8,) per move (inf = impossible) and
     empty ``fu``. Gridded current: ``fu``/``fv`` padded flat (east, north) m/s, the move uses
     the mean current of its two end cells. Returns (found, g_goal s, expanded, heap)."""
     gr, gc = goal // wp, goal % wp
+    offs = drow * wp + dcol
     seen = base
     closed = base + 1
     field = fu.shape[0] > 0
@@ -347,7 +376,8 @@ def _astar_time_kernel(
     stamp[start] = seen
     g[start] = 0.0
     parent[start] = start
-    n = _heap_push(heap, 0, _h_time(start, wp, gr, gc, hverts, hscale), 0.0, start)
+    h0 = _h_time(gc - start % wp, start // wp - gr, hverts, hscale)
+    n = _heap_push(heap, 0, h0, 0.0, start)
     expanded = 0
     while n > 0:
         p = np.int64(heap[0, 2])
@@ -359,6 +389,8 @@ def _astar_time_kernel(
         expanded += 1
         if p == goal:
             return True, gp, expanded, heap
+        de0 = gc - p % wp
+        dn0 = p // wp - gr
         for k in range(8):
             q = p + offs[k]
             if not free[q]:
@@ -388,7 +420,8 @@ def _astar_time_kernel(
                 parent[q] = p
                 if n == heap.shape[0]:
                     heap = _heap_grow(heap)
-                n = _heap_push(heap, n, ng + _h_time(q, wp, gr, gc, hverts, hscale), ng, q)
+                hq = _h_time(de0 - dcol[k], dn0 + drow[k], hverts, hscale)
+                n = _heap_push(heap, n, ng + hq, ng, q)
     return False, np.inf, expanded, heap
 
 
@@ -434,9 +467,12 @@ def _workspace(size: int) -> _Workspace:
 # Python front
 # ---------------------------------------------------------------------------------------
 def _pad_flat(mask: np.ndarray) -> np.ndarray:
+    """(H+2)*(W+2) uint8 flat copy of a bool mask with a border of zeros."""
     h, w = mask.shape
-    out = np.zeros((h + 2, w + 2), dtype=np.uint8)
-    out[1:-1, 1:-1] = mask
+    out = np.empty((h + 2, w + 2), dtype=np.uint8)
+    out[0] = out[-1] = 0
+    out[:, 0] = out[:, -1] = 0
+    out[1:-1, 1:-1] = mask.view(np.uint8)
     return out.ravel()
 
 
@@ -470,8 +506,11 @@ def _as_mask(traversable) -> np.ndarray:
 
 def _as_cell(rc, name: str, shape, mask) -> tuple[int, int]:
     try:
-        r, c = (int(v) for v in rc)
-    except (TypeError, ValueError):
+        vals = [float(v) for v in rc]
+        if len(vals) != 2 or any(v != int(v) for v in vals):
+            raise ValueError
+        r, c = (int(v) for v in vals)
+    except (TypeError, ValueError, OverflowError):
         raise PlanningError(f"{name} must be a (row, col) pair of integers, got {rc!r}") from None
     if not (0 <= r < shape[0] and 0 <= c < shape[1]):
         raise BlockedEndpointError(
@@ -544,7 +583,7 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field) -
     goal = (t[0] + 1) * wp + t[1] + 1
 
     # --- choose the cost model ---------------------------------------------------------
-    mode = "length"
+    mode = CostModel.LENGTH
     time_scale = 1.0
     if current_field is not None:
         if current_en is not None:
@@ -561,7 +600,7 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field) -
                 f"current speed ({speed_c.min():.3g}-{speed_c.max():.3g} m/s) >= USV speed "
                 f"{v:.3g} m/s on every traversable cell: no course can be held"
             )
-        mode = "field"
+        mode = CostModel.GRIDDED_CURRENT
     elif current_en is not None:
         c = check_current(current_en)
         v = check_speed(speed_mps)
@@ -574,7 +613,7 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field) -
         if cmag == 0.0:
             time_scale = 1.0 / v  # still water: the length optimum, in seconds
         else:
-            mode = "uniform"
+            mode = CostModel.UNIFORM_CURRENT
     unit = "m" if (current_en is None and current_field is None) else "s"
 
     if s == t:
@@ -583,16 +622,15 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field) -
     with _WS_LOCK:
         ws = _workspace(free.shape[0])
         base = ws.next_base()
-        if mode == "length":
+        if mode == CostModel.LENGTH:
             found, gcost, expanded, heap = _jps_kernel(
                 free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap
             )
         else:
-            offs = (MOVES_RC[:, 0] * wp + MOVES_RC[:, 1]).astype(np.int64)
             dir8 = move_directions_en()
             len8 = move_lengths_m(res)
             empty = np.empty(0, dtype=np.float64)
-            if mode == "uniform":
+            if mode == CostModel.UNIFORM_CURRENT:
                 cost8 = move_costs(res, c, v)
                 fu = fv = empty
                 # |c| < V makes every direction feasible, so all 8 costs are finite
@@ -605,8 +643,25 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field) -
                 hverts = np.empty((0, 2))
                 hscale = res / (v + float(speed_c.max(initial=0.0))) * (1.0 - 1e-12)
             found, gcost, expanded, heap = _astar_time_kernel(
-                free, wp, start, goal, offs, cost8, dir8, len8, fu, fv, v, hverts, hscale,
-                ws.g, ws.parent, ws.stamp, base, ws.heap,
+                free,
+                wp,
+                start,
+                goal,
+                _DROW,
+                _DCOL,
+                cost8,
+                dir8,
+                len8,
+                fu,
+                fv,
+                v,
+                hverts,
+                hscale,
+                ws.g,
+                ws.parent,
+                ws.stamp,
+                base,
+                ws.heap,
             )
         ws.heap = heap
         if not found:
@@ -616,7 +671,7 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field) -
             )
         cells = _trace(ws.parent, start, goal, wp)
 
-    if mode == "length":
+    if mode == CostModel.LENGTH:
         d = np.abs(np.diff(cells, axis=0)).sum(axis=1)
         n_diag = int(np.count_nonzero(d == 2))
         cost = res * ((len(d) - n_diag) + SQRT2 * n_diag) * time_scale
@@ -707,6 +762,4 @@ def plan_route(
     mask, free = cached
     s = _check_endpoint(grid, mask, safety, "start", start_xy)
     t = _check_endpoint(grid, mask, safety, "goal", goal_xy)
-    return _astar_padded(
-        free, mask, s, t, grid.resolution_m, current_en, speed_mps, current_field
-    )
+    return _astar_padded(free, mask, s, t, grid.resolution_m, current_en, speed_mps, current_field)

@@ -207,7 +207,7 @@ def prune_waypoints(cells, traversable) -> np.ndarray:
         raise PlanningError(
             f"cell {i} (row {c[i, 0]}, col {c[i, 1]}) is off the mask of shape {mask.shape}"
         )
-    if c.shape[0] <= 2:
+    if c.shape[0] == 1:
         return c.copy()
     path = _uncut_corners(c, mask)
     return path[_prune_kernel(path, mask)].copy()
