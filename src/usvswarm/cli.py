@@ -324,9 +324,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+_VALUE_FLAGS = ("--start", "--goal", "--start-px", "--goal-px", "--start-lonlat", "--goal-lonlat",
+                "--current", "--bbox")
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """Let ``--start-lonlat -1.1,50.8`` work: argparse would read ``-1.1,50.8`` as an option."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _VALUE_FLAGS and i + 1 < len(argv) and argv[i + 1][:1] == "-" \
+                and argv[i + 1][1:2] in tuple("0123456789."):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(_join_negative_values(argv))
     if not getattr(args, "command", None):
         parser.print_help()
         return 2

@@ -336,7 +336,8 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
             from usvswarm.viz.report import write_report
 
             files["report.html"] = write_report(out, figs, metrics, dump_scenario(sc),
-                                                title=f"usvswarm run: {sc.name}")
+                                                title=f"usvswarm run: {sc.name}",
+                                                attribution=plan.grid.attribution or None)
     if animate if animate is not None else sc.outputs.animate:
         from usvswarm.viz.animate import animate as _animate
 

@@ -31,6 +31,7 @@ journal (rows recorded as errors are not re-run).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import functools
@@ -59,6 +60,7 @@ PARQUET_EVERY = 10
 BASE_COLUMNS = ("run_id", "seed_index", "seed")
 STATUS_COLUMNS = ("status", "error", "wall_time_s", "success")
 VEHICLE_MODELS = ("otter", "kinematic")
+LOCK_NAME = ".usvswarm-sweep.lock"
 
 
 # --------------------------------------------------------------------------------------
@@ -574,6 +576,8 @@ def load_runs(path: str | Path):
                                   ).astype("boolean")
     if "error" in df.columns:
         df["error"] = df["error"].fillna("")
+    if "run_id" in df.columns:
+        df = df.drop_duplicates("run_id", keep="first").reset_index(drop=True)
     return df
 
 
@@ -611,7 +615,7 @@ def prepare_sweep_dir(out: Path, info: dict, spec: SweepSpec, resume: bool) -> l
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"--out {out}: exists and is not a folder")
     existing: list[dict] = []
-    if out.exists() and any(out.iterdir()):
+    if out.exists() and any(p.name != LOCK_NAME for p in out.iterdir()):
         old = out / "sweep.json"
         try:
             same = json.loads(old.read_text("utf-8")).get("fingerprint") == info["fingerprint"]
@@ -669,14 +673,18 @@ def default_workers() -> int:
 def local_cluster(n_workers: int | None = None):
     """Loopback-only LocalCluster: one single-threaded worker process per core."""
     import logging
+    import warnings
 
     from distributed import LocalCluster
 
     env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
-    return LocalCluster(n_workers=n_workers or default_workers(), threads_per_worker=1,
-                        processes=True, host="127.0.0.1", dashboard_address=None,
-                        silence_logs=logging.ERROR, env=env)
+    with warnings.catch_warnings():
+        # the scheduler's health/metrics HTTP server moves off 8787 if another cluster has it
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+        return LocalCluster(n_workers=n_workers or default_workers(), threads_per_worker=1,
+                            processes=True, host="127.0.0.1", dashboard_address=None,
+                            silence_logs=logging.ERROR, env=env)
 
 
 def _progress_bar(total: int, initial: int, enabled: bool, name: str):
@@ -714,6 +722,42 @@ def run_sweep(
     runs = plan_runs(spec, base)
     out = Path(out_dir)
     info = sweep_fingerprint(spec, base, runs)
+    with _folder_lock(out):
+        return _run_locked(spec, out, runs, info, t_start, workers=workers, scheduler=scheduler,
+                           client=client, resume=resume, progress=progress, run_fn=run_fn,
+                           summary=summary, parquet_every=parquet_every)
+
+
+@contextlib.contextmanager
+def _folder_lock(out: Path):
+    """An exclusive ``flock`` on ``DIR/.usvswarm-sweep.lock``: one sweep per folder at a time."""
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out {out}: exists and is not a folder")
+    existed = out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    lock_path = out / LOCK_NAME
+    fh = open(lock_path, "a+")  # noqa: SIM115 - closed below
+    try:
+        try:
+            import fcntl
+
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # pragma: no cover - not POSIX: no lock
+            pass
+        except OSError:
+            raise ScenarioError(f"--out {out}: another sweep is writing to this folder") from None
+        yield
+    except BaseException:
+        if not existed and set(p.name for p in out.iterdir()) <= {LOCK_NAME}:
+            lock_path.unlink(missing_ok=True)
+            out.rmdir()
+        raise
+    finally:
+        fh.close()
+
+
+def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, resume, progress,
+                run_fn, summary, parquet_every) -> SweepResult:
     existing = prepare_sweep_dir(out, info, spec, resume)
     known = {r.run_id for r in runs}
     existing = [r for r in existing if r["run_id"] in known]

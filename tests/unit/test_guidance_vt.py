@@ -146,14 +146,14 @@ def test_simulation_stops_at_path_end():
     p = pos.copy()
     vel = np.zeros_like(p)
     s = 0.0
-    for k in range(4000):
+    for _ in range(4000):
         g = guidance(p, vel, np.zeros(3), s, t)
         if g.arrived:
             break
         vel = g.velocity_ref
         p = p + 0.05 * vel
         s = min(s + 0.05 * guidance(p, vel, np.zeros(3), s, t).s_dot_mps, 120.0)
-    assert g.arrived and k < 4000
+    assert g.arrived
     assert np.hypot(*(p.mean(axis=0) - [120.0, 0.0])) <= VT.capture_radius_m + 0.1
 
 

@@ -408,3 +408,31 @@ def test_summary_tables_and_categorical_axes(tmp_path):
     text = page.read_text()
     assert "NoPathError: blocked" in text and text.count("data:image/png;base64,") == 4
     assert 'src="http' not in text and "<link" not in text  # self-contained
+
+
+def test_success_plot_all_or_nothing():
+    import pandas as pd
+
+    from usvswarm.viz.figures import close_figure
+    from usvswarm.viz.sweep_figures import plot_success_vs_axis
+
+    for n in (1, 3, 7, 20, 60):
+        for value in (True, False):
+            df = pd.DataFrame({"n_vehicles": [2] * n + [4] * n, "success": [value] * (2 * n)})
+            close_figure(plot_success_vs_axis(df, "n_vehicles"))
+
+
+def test_one_sweep_per_folder(sweep_file, tmp_path, client):
+    import fcntl
+
+    out = tmp_path / "out"
+    out.mkdir()
+    with open(out / ".usvswarm-sweep.lock", "a+") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(ScenarioError, match="another sweep"):
+            run_sweep(load_sweep(sweep_file), out, client=client,
+                      run_fn=CountingRun(str(tmp_path / "l")))
+    # a refused run into a fresh folder leaves no folder behind
+    with pytest.raises(ScenarioError, match="--workers 0"):
+        run_sweep(load_sweep(sweep_file), tmp_path / "fresh", workers=0)
+    assert not (tmp_path / "fresh").exists()

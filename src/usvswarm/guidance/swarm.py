@@ -41,10 +41,15 @@ Decisions on the pitfalls of ``NOTES.md``:
   the current heading is kept.
 * **Neighbour search** (issue #4): exact all-pairs O(N^2) (reference, small N) or a cell
   list (uniform bins of ``visibility_m``, counting-sorted row-major, each vehicle scanning
-  three contiguous row ranges) O(N K); automatic switch above ``cell_list_above_n``
-  vehicles. Both evaluate each ordered pair once per receiving vehicle (no cross-thread
-  reductions), so the optional ``parallel`` kernel is deterministic; results agree to
-  rounding (1e-12). Per pair: one sqrt and one divide.
+  the three contiguous slot ranges of its 3 x 3 bins; binary search instead of a dense bin
+  table when the swarm is spread over > max(4 N, 4096) bins) O(N K); automatic switch above
+  ``cell_list_above_n`` vehicles. The inner loop is branch-free so LLVM vectorises it: one
+  sqrt and one divide per candidate (about 9/pi candidates per in-range pair). Symmetric
+  evaluation (each pair once, added to both) was measured slower here, because the
+  scatter to the second vehicle stops vectorisation, so each vehicle sums its own
+  neighbours: no cross-thread reductions, and the optional ``parallel`` (prange) kernel
+  equals the serial one bit for bit. Sums are reassociated (fastmath ``reassoc``; no
+  ``nnan``/``ninf``), so all-pairs and cell list agree to rounding (1e-12), not bit for bit.
 """
 
 from __future__ import annotations
@@ -573,6 +578,14 @@ def nearest_land_point(x, y, land_index, resolution_m):
 
 
 @numba.njit(cache=True)
+def _shore_distances(positions, land_index, resolution_m):
+    d = np.empty(positions.shape[0])
+    for i in range(positions.shape[0]):
+        d[i] = nearest_land_point(positions[i, 0], positions[i, 1], land_index, resolution_m)[0]
+    return d
+
+
+@numba.njit(cache=True)
 def shore_kernel(positions, active, land_index, resolution_m, eta_m, shore_gain, f_out, n_out, on_out):
     """Shore term f_i = shore_gain (5 eta - d)/d (x_i - x_land) for d < 5 eta, else 0.
 
@@ -765,8 +778,7 @@ def shore_repulsion(positions, grid, params: SwarmParams | None = None, active=N
     nrm = np.empty((n, 2))
     on = np.empty(n, np.bool_)
     shore_kernel(p, _active(active, n), idx, res, params.eta_m, params.shore_gain, f, nrm, on)
-    d = np.array([nearest_land_point(x, y, idx, res)[0] for x, y in p]) if n else np.empty(0)
-    return f, on, d
+    return f, on, _shore_distances(p, idx, res)
 
 
 @dataclass(frozen=True)

@@ -88,7 +88,8 @@ def plot_success_vs_axis(df, axis: str):
     rate = np.array([r["rate"] for r in rows], float)
     lo = np.array([r["lo"] for r in rows], float)
     hi = np.array([r["hi"] for r in rows], float)
-    ax.errorbar(xs, rate, yerr=[rate - lo, hi - rate], fmt="o-", capsize=4, color="tab:blue",
+    yerr = np.clip([rate - lo, hi - rate], 0.0, None)  # rounding at k = 0 or k = n
+    ax.errorbar(xs, rate, yerr=yerr, fmt="o-", capsize=4, color="tab:blue",
                 label="success rate, Wilson 95 % CI")
     for x, r in zip(xs, rows):
         ax.annotate(f"{r['successes']}/{r['runs']}", (x, r["rate"]), textcoords="offset points",
@@ -118,8 +119,9 @@ def plot_distributions(df, axes: list[str] = ()):
     fig = _new_figure((10.0, 4.0))
     group = _group_axis(df, list(axes))
     groups = axis_groups(df, group) if group else [("all runs", None, df)]
-    for j, (col, title) in enumerate([("min_separation_m", "Minimum pairwise separation"),
-                                      ("min_shore_distance_m", "Minimum distance to the shore")]):
+    for j, (col, title, ylabel) in enumerate([
+            ("min_separation_m", "Minimum pairwise separation", "min separation (m)"),
+            ("min_shore_distance_m", "Minimum distance to the shore", "min shore distance (m)")]):
         ax = fig.add_subplot(1, 2, j + 1)
         data, labels = [], []
         for label, _, sub in groups:
@@ -134,7 +136,7 @@ def plot_distributions(df, axes: list[str] = ()):
             ax.plot(i + 1 + rng.uniform(-0.12, 0.12, v.size), v, ".", color="tab:blue",
                     alpha=0.4, ms=4)
         ax.set_xlabel(group or "")
-        ax.set_ylabel(f"{title.lower()} over the run (m)")
+        ax.set_ylabel(ylabel)
         ax.set_title(title)
         ax.grid(alpha=0.3)
     return fig
@@ -168,7 +170,8 @@ def plot_xte_vs_n(df):
         has_ci = np.isfinite(lo) & np.isfinite(hi)
         ax.plot(n, m, "o-", color="tab:red", label="mean")
         if has_ci.any():
-            ax.errorbar(n[has_ci], m[has_ci], yerr=[(m - lo)[has_ci], (hi - m)[has_ci]],
+            yerr = np.clip([(m - lo)[has_ci], (hi - m)[has_ci]], 0.0, None)
+            ax.errorbar(n[has_ci], m[has_ci], yerr=yerr,
                         fmt="none", capsize=4, color="tab:red", label="Student-t 95 % CI")
         for g in df.groupby("n_vehicles"):
             v = g[1]["centroid_xte_rms_m"].to_numpy(float)
