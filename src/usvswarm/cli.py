@@ -70,7 +70,6 @@ def _default_out(base: str = "usvswarm-out") -> Path:
 
 # --------------------------------------------------------------------------------------
 def cmd_run(args) -> int:
-    from usvswarm.pipeline import run_scenario
     from usvswarm.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
@@ -220,7 +219,12 @@ def cmd_map(args) -> int:
 
 
 def cmd_scenario(args) -> int:
-    from usvswarm.scenario import BUILTIN_SCENARIOS, builtin_scenario_text, dump_scenario, load_scenario
+    from usvswarm.scenario import (
+        BUILTIN_SCENARIOS,
+        builtin_scenario_text,
+        dump_scenario,
+        load_scenario,
+    )
 
     if args.action == "list":
         for name in BUILTIN_SCENARIOS:

@@ -293,14 +293,18 @@ def write_path_csv(path, out: Path, ds_m: float = 1.0) -> Path:
 
 
 def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: bool = False,
-                 progress=None, animate: bool | None = None, write: bool = True) -> RunOutcome:
-    """Plan, simulate, measure and write the run folder (see README "Outputs")."""
+                 progress=None, animate: bool | None = None, write: bool = True,
+                 plan: Plan | None = None) -> RunOutcome:
+    """Plan (unless ``plan`` is given), simulate, measure and write the run folder.
+
+    ``write=False`` returns the outcome without touching the disk (sweeps).
+    """
     from usvswarm.fileio import write_json, write_npy, write_text
     from usvswarm.metrics import compute_metrics
 
     out = prepare_out_dir(out_dir, overwrite) if write else Path(out_dir)
     t0 = time.perf_counter()
-    plan = plan_scenario(sc)
+    plan = plan if plan is not None else plan_scenario(sc)
     t1 = time.perf_counter()
     result = simulate_scenario(sc, plan, progress=progress)
     t2 = time.perf_counter()

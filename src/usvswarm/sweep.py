@@ -26,7 +26,14 @@ of ``metrics.json``, per-vehicle distance and energy summed, wall time, status, 
 are appended to ``DIR/runs.csv`` as they finish (the journal: a killed sweep loses no finished
 run), ``DIR/runs.parquet`` is rewritten atomically every few runs, and ``DIR/summary.html`` +
 ``DIR/figures/`` are written at the end. ``resume=True`` runs only the run ids missing from the
-journal (rows recorded as errors are not re-run).
+journal (rows recorded as errors are not re-run). ``DIR/sweep.json`` holds the resolved base
+scenario, the run table and a fingerprint: a non-empty DIR of another sweep is refused, one
+of the same sweep needs ``--resume``; an ``flock`` keeps two sweeps out of one folder.
+
+A run *succeeds* when it arrived with no collision and no grounding; a run that raised is
+recorded with ``status = "error"`` (type and message) and counts as not successful. The plan
+(A*, waypoints, smooth path) is cached per worker process on the planning inputs, so the
+seeds and the swarm axes of one map/route/current share one A* search.
 """
 
 from __future__ import annotations
@@ -374,23 +381,10 @@ def run_pipeline(sc, run_dir: str | None = None) -> dict:
     """
     from usvswarm import pipeline
 
-    if run_dir is not None:
-        return pipeline.run_scenario(sc, run_dir, overwrite=True, write=True).metrics
-    from usvswarm.metrics import compute_metrics
-
-    t0 = time.perf_counter()
     plan = cached_plan(sc)
-    t1 = time.perf_counter()
-    result = pipeline.simulate_scenario(sc, plan)
-    t2 = time.perf_counter()
-    metrics = compute_metrics(result, plan.grid, plan.path, eta_m=sc.swarm.eta_m,
-                              collision_m=sc.outputs.collision_m)
-    clearance = float(plan.path_min_clearance_m)
-    metrics["path_min_clearance_m"] = clearance if math.isfinite(clearance) else None
-    metrics["plan_wall_time_s"] = t1 - t0
-    metrics["sim_wall_time_s"] = t2 - t1
-    metrics["seed"] = sc.sim.seed
-    return metrics
+    if run_dir is not None:
+        return pipeline.run_scenario(sc, run_dir, overwrite=True, write=True, plan=plan).metrics
+    return pipeline.run_scenario(sc, ".", write=False, plan=plan).metrics
 
 
 def _single_thread_numba() -> None:

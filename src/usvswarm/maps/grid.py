@@ -233,6 +233,6 @@ class GridMap:
         best[~self.contains_xy(x, y)] = 0.0
         return best
 
-    def with_land(self, land: np.ndarray) -> "GridMap":
+    def with_land(self, land: np.ndarray) -> GridMap:
         """A copy with another mask of the same shape (e.g. extra obstacles)."""
         return GridMap(land, self.resolution_m, self.georef, self.name, self.attribution)

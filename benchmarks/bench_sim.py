@@ -1,0 +1,96 @@
+"""Simulated seconds per wall-clock second of the whole online layer, N = 3, 30, 300.
+
+Compares the compiled engine (``usvswarm.sim.engine.simulate``: one numba loop over time)
+with a plain-numpy step loop of the same equations (VT guidance, all-pairs saturated
+aggregation, kinematic vehicles) measured in the same run.
+
+    python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from usvswarm.guidance.swarm import SwarmParams
+from usvswarm.guidance.virtual_target import VirtualTargetParams
+from usvswarm.maps.grid import GridMap
+from usvswarm.planning.paths import SplinePath
+from usvswarm.sim.engine import SimConfig, initial_formation, simulate
+
+
+def numpy_reference(path, pos, psi, t_max_s, dt=0.1, vt=None, sw=None):
+    """Straightforward numpy implementation (Python loop over steps, numpy over vehicles)."""
+    vt = vt or VirtualTargetParams()
+    sw = sw or SwarmParams()
+    tab = path.table(0.5)
+    L = tab.s[-1]
+    pos = pos.copy()
+    u = np.zeros(len(pos))
+    psi = psi.copy()
+    s = 0.0
+    two_eta = 2 * sw.eta_m
+    for _ in range(int(t_max_s / dt)):
+        b = pos.mean(0)
+        vel = np.column_stack([u * np.cos(psi), u * np.sin(psi)])
+        fx, fy, pf = (np.interp(s, tab.s, a) for a in (tab.x, tab.y, tab.psi))
+        c, sn = math.cos(pf), math.sin(pf)
+        rho = c * (b[0] - fx) + sn * (b[1] - fy)
+        nu = -sn * (b[0] - fx) + c * (b[1] - fy)
+        bv = vel.mean(0)
+        s_dot = min(max(vt.k_rho * rho + bv[0] * c + bv[1] * sn, 0.0), vt.sdot_max_factor * vt.speed_mps)
+        psi_star = pf - vt.psi_a_rad * math.tanh(vt.k_nu * nu)
+        ug = vt.speed_mps * np.array([math.cos(psi_star), math.sin(psi_star)])
+        y = pos[:, None, :] - pos[None, :, :]
+        d = np.sqrt((y**2).sum(-1))
+        w = sw.alpha - sw.beta / np.maximum(d - two_eta, sw.eps_m)
+        w[(d > sw.visibility_m) | (d == 0)] = 0.0
+        S = -(y * w[..., None]).sum(1)
+        us = sw.k_sat * S / (1 + np.linalg.norm(S, axis=1))[:, None]
+        v = ug + us
+        sref = np.clip(np.linalg.norm(v, axis=1), sw.speed_min_mps, sw.speed_max_mps)
+        href = np.arctan2(v[:, 1], v[:, 0])
+        u += (sref - u) * (1 - math.exp(-dt))
+        err = (href - psi + np.pi) % (2 * np.pi) - np.pi
+        psi += np.clip(err, -0.5 * dt, 0.5 * dt)
+        pos += dt * np.column_stack([u * np.cos(psi), u * np.sin(psi)])
+        s = min(s + s_dot * dt, L)
+    return pos
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--sizes", default="3,30,300")
+    ap.add_argument("--t-max", type=float, default=600.0, help="simulated seconds per run")
+    ap.add_argument("--model", default="otter", choices=["otter", "kinematic"])
+    ap.add_argument("--numpy-max-n", type=int, default=300)
+    args = ap.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    grid = GridMap(np.zeros((2000, 2000), bool), 3.6)
+    path = SplinePath.from_waypoints(np.array([[500.0, 500.0], [2500.0, 1500.0], [4500.0, 1800.0], [6500.0, 3500.0]]))
+    cfg = SimConfig(dt_s=0.1, t_max_s=args.t_max, record_dt_s=1.0)
+    print(f"{'N':>6} {'model':>10} {'engine sim-s/s':>15} {'numpy sim-s/s':>14} {'ratio':>8}")
+    for n in sizes:
+        pos, psi = initial_formation(path, n, "grid", spacing_m=10.0)
+        sw = SwarmParams(visibility_m=60.0 if n <= 30 else 15.0)
+        simulate(path, grid, pos, psi, vehicle=args.model, swarm=sw,
+                 config=SimConfig(t_max_s=1.0))  # compile / load cache
+        t0 = time.perf_counter()
+        r = simulate(path, grid, pos, psi, vehicle=args.model, swarm=sw, config=cfg)
+        wall = time.perf_counter() - t0
+        rate = r.duration_s / wall
+        if n <= args.numpy_max_n:
+            t_np = min(args.t_max, 60.0)
+            t0 = time.perf_counter()
+            numpy_reference(path, pos, psi, t_np, sw=sw)
+            np_rate = t_np / (time.perf_counter() - t0)
+            print(f"{n:>6} {args.model:>10} {rate:>15.0f} {np_rate:>14.0f} {rate / np_rate:>7.1f}x")
+        else:
+            print(f"{n:>6} {args.model:>10} {rate:>15.0f} {'-':>14} {'-':>8}")
+
+
+if __name__ == "__main__":
+    main()
