@@ -53,6 +53,19 @@ def _positive(text: str, flag: str) -> float:
     return v
 
 
+def _bbox(text: str) -> tuple[float, float, float, float]:
+    parts = text.split(",")
+    try:
+        if len(parts) != 4:
+            raise ValueError
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        raise CliError(f"--bbox {text!r}: expected LON_MIN,LAT_MIN,LON_MAX,LAT_MAX") from None
+    if not all(map(_finite, vals)):
+        raise CliError(f"--bbox {text!r}: values must be finite")
+    return vals
+
+
 def _progress_enabled(args) -> bool:
     return not getattr(args, "no_progress", False) and sys.stderr.isatty()
 
@@ -167,13 +180,16 @@ def cmd_plan(args) -> int:
         res = _positive(args.resolution_m, "--resolution-m")
     else:
         res = None
+    bbox = _bbox(args.bbox) if args.bbox else None
+    draught = _positive(args.draught_m, "--draught-m") if args.draught_m else None
     if args.map:
         from usvswarm.maps.io import load_map
 
-        grid = load_map(Path(args.map), res)
+        grid = load_map(Path(args.map), res, bbox=bbox, draught_m=draught)
     else:
-        if res is not None:
-            raise CliError("--resolution-m needs --map (the built-in map is 3.6 m)")
+        if res is not None or bbox is not None or draught is not None:
+            raise CliError("--resolution-m, --bbox and --draught-m need --map "
+                           "(the built-in map is fixed: 800 x 800 at 3.6 m)")
         from usvswarm.maps.coastline import portsmouth
 
         grid = portsmouth()
@@ -204,13 +220,7 @@ def cmd_map(args) -> int:
     from usvswarm.maps.coastline import map_from_bbox
     from usvswarm.maps.io import save_map
 
-    parts = args.bbox.split(",")
-    try:
-        if len(parts) != 4:
-            raise ValueError
-        bbox = [float(p) for p in parts]
-    except ValueError:
-        raise CliError(f"--bbox {args.bbox!r}: expected LON_MIN,LAT_MIN,LON_MAX,LAT_MAX") from None
+    bbox = _bbox(args.bbox)
     res = _positive(args.resolution_m, "--resolution-m")
     grid = map_from_bbox(*bbox, resolution_m=res)
     path = save_map(grid, Path(args.out))
@@ -286,6 +296,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plan", help="constrained A* + waypoints + smooth path on a map")
     pl.add_argument("--map", help="PNG/NPY/GeoTIFF/GeoJSON/... (default: built-in Portsmouth)")
     pl.add_argument("--resolution-m", help="cell size of --map in metres")
+    pl.add_argument("--bbox", help="LON_MIN,LAT_MIN,LON_MAX,LAT_MAX window of a vector --map")
+    pl.add_argument("--draught-m", help="S-57 charts: DEPARE shallower than this is not navigable")
     for end in ("start", "goal"):
         pl.add_argument(f"--{end}", help=f"{end} X,Y in map metres")
         pl.add_argument(f"--{end}-px", help=f"{end} COL,ROW in image pixels (as Table 1)")

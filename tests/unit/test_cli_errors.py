@@ -94,3 +94,35 @@ def test_existing_out_not_overwritten(tmp_path):
     res = run_cli("run", "paper-eq1", "--out", str(out))
     assert_one_line_error(res, "not empty")
     assert (out / "keep.txt").read_text() == "x"
+
+
+def _gpkg_land(path, layer="land"):
+    import pyogrio.raw
+    import shapely
+
+    poly = shapely.box(-1.11, 50.78, -1.10, 50.79)
+    pyogrio.raw.write(path, np.array([shapely.to_wkb(poly)], dtype=object), [], [],
+                      layer=layer, crs="EPSG:4326", geometry_type="Polygon", driver="GPKG")
+
+
+def test_plan_bbox_outside_chart(tmp_path):
+    f = tmp_path / "land.gpkg"
+    _gpkg_land(f)
+    res = run_cli("plan", "--map", str(f), "--resolution-m", "5", "--bbox", "10,10,10.1,10.1",
+                  "--start", "1,1", "--goal", "5,5", "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "land.gpkg")
+
+
+def test_plan_geotiff_without_georeference(tmp_path):
+    import warnings
+
+    import rasterio
+
+    f = tmp_path / "plain.tif"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with rasterio.open(f, "w", driver="GTiff", width=20, height=20, count=1, dtype="uint8") as ds:
+            ds.write(np.zeros((1, 20, 20), np.uint8))
+    res = run_cli("plan", "--map", str(f), "--start", "1,1", "--goal", "5,5",
+                  "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "plain.tif", "georeference")
