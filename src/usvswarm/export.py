@@ -55,8 +55,6 @@ import enum
 import io
 import json
 import math
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -65,6 +63,7 @@ from pathlib import Path
 import numpy as np
 
 from usvswarm.errors import ExportError
+from usvswarm.fileio import write_bytes
 from usvswarm.maps.grid import GeoReference
 
 __all__ = [
@@ -603,25 +602,8 @@ def _iso(start: _dt.datetime, t_s: float) -> str:
 
 
 def _atomic_write(path: Path, data: bytes | str) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder + os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if isinstance(data, str):
-        data = data.encode("utf-8")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; exports are meant to be shared
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    """Write ``data`` to ``path`` atomically (:func:`usvswarm.fileio.write_bytes`)."""
+    return write_bytes(path, data)
 
 
 def _xml_bytes(root: ET.Element) -> bytes:

@@ -43,7 +43,11 @@ def test_spline_arc_length_property(pts):
 @given(waypoint_walks())
 def test_spline_psi_kappa_continuous_and_consistent(pts):
     p = SplinePath.from_waypoints(pts)
-    s = np.linspace(0.0, p.length, 8001)
+    # sample finely enough to resolve the sharpest turn (kappa ds <= 0.002 rad per sample);
+    # random walks with 150 deg turns can give radii of a few decimetres
+    k_est = np.max(np.abs(p.curvature(np.linspace(0.0, p.length, 20001))))
+    n = int(np.clip(p.length * k_est / 0.002, 8000, 2_000_000)) + 1
+    s = np.linspace(0.0, p.length, n)
     ds = s[1] - s[0]
     r, psi, kap = p.frame(s)
     kmax = np.max(np.abs(kap))

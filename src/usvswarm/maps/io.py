@@ -22,14 +22,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from usvswarm.errors import MapError
+from usvswarm.fileio import atomic_target
 from usvswarm.maps import coastline
 from usvswarm.maps.grid import GeoReference, GridMap
 
@@ -250,19 +249,11 @@ def save_mask_npy(grid: GridMap, path) -> Path:
 
 # -- writers ---------------------------------------------------------------------------------
 def _atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
     try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        with atomic_target(path) as tmp:
+            write(str(tmp))
     except OSError as exc:
         raise MapError(f"{path}: cannot write map file ({exc})") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _write_npy(grid: GridMap, tmp: str) -> None:

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from usvswarm.errors import ExportError
+from usvswarm.fileio import atomic_target
 from usvswarm.viz.figures import (
     LARGE_N,
-    atomic_target,
     draw_map,
     label_map_axes,
     masked_positions,

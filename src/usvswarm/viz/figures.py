@@ -11,14 +11,12 @@ Map figures use the map frame: x east, y north, metres, origin at the grid's SW 
 
 from __future__ import annotations
 
-import os
-import secrets
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from usvswarm.errors import MapError, UsvSwarmError
+from usvswarm.fileio import atomic_target
 
 #: Muted sand for land, light blue for water, pale orange for the safety zone (RGB 0-255).
 LAND_RGB = (216, 200, 160)
@@ -52,24 +50,6 @@ def close_figure(fig) -> None:
     if plt is not None:
         plt.close(fig)
     fig.clear()
-
-
-@contextmanager
-def atomic_target(path):
-    """Yield a temporary sibling of ``path`` (same suffix); on success os.replace it onto path.
-
-    The temporary file is created with the process umask (unlike ``mkstemp``'s 0600), so the
-    final file gets ordinary permissions; on error it is removed.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{secrets.token_hex(6)}.tmp{path.suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def save_figure(fig, path, dpi: float | None = None) -> Path:

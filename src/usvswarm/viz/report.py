@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from usvswarm.errors import ExportError
-from usvswarm.viz.figures import atomic_target
+from usvswarm.fileio import atomic_target
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
