@@ -99,6 +99,7 @@ class Plan:
             "waypoints_m": wp.tolist(),
             "waypoints_px": px.tolist(),
             "safety_m": float(self.safety_m),
+            "resolution_m": g.resolution_m,
             "path_length_m": float(self.path.length),
             "path_min_clearance_m": _finite_or_none(self.path_min_clearance_m),
             "path_kind": type(self.path).__name__,
@@ -229,6 +230,7 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         t_max_s=sc.sim.t_max_s,
         record_dt_s=sc.sim.record_dt_s,
         gps_noise_m=sc.sim.gps_noise_m,
+        gps_noise_tau_s=sc.sim.gps_noise_tau_s,
         losses=tuple((lo.vehicle, lo.t_s) for lo in sc.sim.losses),
     )
     vparams = sc.vehicle.otter if vk.value == "otter" else sc.vehicle.kinematic

@@ -157,11 +157,15 @@ class VehicleLoss:
 
 @dataclass(frozen=True)
 class SimSection:
+    """Integration and noise: ``gps_noise_m`` (std per axis) with correlation time
+    ``gps_noise_tau_s`` (0 = white), vehicle ``losses``, the root ``seed`` of every draw."""
+
     dt_s: float = 0.1
     t_max_s: float = 3600.0
     seed: int = 0
     record_dt_s: float = 0.5
     gps_noise_m: float = 0.0
+    gps_noise_tau_s: float = 0.0
     losses: tuple[VehicleLoss, ...] = ()
 
     def __post_init__(self):
@@ -173,6 +177,8 @@ class SimSection:
             raise ValueError(f"record_dt_s must be >= dt_s, got {self.record_dt_s!r}")
         if self.gps_noise_m < 0:
             raise ValueError(f"gps_noise_m must be >= 0, got {self.gps_noise_m!r}")
+        if self.gps_noise_tau_s < 0:
+            raise ValueError(f"gps_noise_tau_s must be >= 0, got {self.gps_noise_tau_s!r}")
 
 
 @dataclass(frozen=True)

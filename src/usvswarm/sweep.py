@@ -104,6 +104,7 @@ class SweepAxes:
     eta_m: tuple[float, ...] | None = None
     k_sat: tuple[float, ...] | None = None
     gps_noise_m: tuple[float, ...] | None = None
+    gps_noise_tau_s: tuple[float, ...] | None = None
     loss_time_s: tuple[float, ...] | None = None
     vehicle_model: tuple[str, ...] | None = None
 
@@ -121,6 +122,7 @@ class SweepAxes:
         _check_list("eta_m", self.eta_m, *pos)
         _check_list("k_sat", self.k_sat, *pos)
         _check_list("gps_noise_m", self.gps_noise_m, *nonneg)
+        _check_list("gps_noise_tau_s", self.gps_noise_tau_s, *nonneg)
         _check_list("loss_time_s", self.loss_time_s)
         _check_list("vehicle_model", self.vehicle_model,
                     lambda v: str(v).strip().lower() in VEHICLE_MODELS,
@@ -307,6 +309,8 @@ def apply_axes(base, axes: dict, seed: int, run: SweepRunSection | None = None):
         sim_kw: dict = {"seed": int(seed)}
         if "gps_noise_m" in axes:
             sim_kw["gps_noise_m"] = float(axes["gps_noise_m"])
+        if "gps_noise_tau_s" in axes:
+            sim_kw["gps_noise_tau_s"] = float(axes["gps_noise_tau_s"])
         if "loss_time_s" in axes:
             t = float(axes["loss_time_s"])
             sim_kw["losses"] = (VehicleLoss(0, t),) if t >= 0 else ()
@@ -609,7 +613,7 @@ def prepare_sweep_dir(out: Path, info: dict, spec: SweepSpec, resume: bool) -> l
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"--out {out}: exists and is not a folder")
     existing: list[dict] = []
-    if out.exists() and any(p.name != LOCK_NAME for p in out.iterdir()):
+    if out.exists() and any(p.name not in (LOCK_NAME,) for p in out.iterdir()):
         old = out / "sweep.json"
         try:
             same = json.loads(old.read_text("utf-8")).get("fingerprint") == info["fingerprint"]
@@ -750,9 +754,23 @@ def _folder_lock(out: Path):
         fh.close()
 
 
+def write_run_scenarios(out: Path, runs: list[SweepRun]) -> None:
+    """``DIR/scenarios/<run_id>.toml``: each run's resolved scenario, so that
+    ``usvswarm run DIR/scenarios/<run_id>.toml`` reproduces the run's row exactly."""
+    from usvswarm.fileio import write_text
+    from usvswarm.scenario import dump_scenario
+
+    folder = out / "scenarios"
+    for r in runs:
+        target = folder / f"{r.run_id}.toml"
+        if not target.exists():
+            write_text(target, dump_scenario(r.scenario))
+
+
 def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, resume, progress,
                 run_fn, summary, parquet_every) -> SweepResult:
     existing = prepare_sweep_dir(out, info, spec, resume)
+    write_run_scenarios(out, runs)
     known = {r.run_id for r in runs}
     existing = [r for r in existing if r["run_id"] in known]
     columns = list(BASE_COLUMNS) + list(axis_columns(dict(runs[0].axes))) + list(STATUS_COLUMNS)

@@ -78,3 +78,13 @@ def test_real_sweep_matches_direct_runs(tmp_path):
     # the noise draws differ between the two seeds of one axis point
     a, b = df.loc[runs[0].run_id], df.loc[runs[1].run_id]
     assert a.centroid_xte_rms_m != b.centroid_xte_rms_m
+    # and through the command line: `usvswarm run DIR/scenarios/<run_id>.toml` gives the row
+    rid = runs[3].run_id
+    scen = out / "scenarios" / f"{rid}.toml"
+    assert scen.is_file()
+    assert main(["run", str(scen), "--out", str(tmp_path / "cli"), "--no-progress"]) == 0
+    import json
+
+    m = json.loads((tmp_path / "cli" / "metrics.json").read_text())
+    for key in ("min_separation_m", "centroid_xte_rms_m", "duration_s", "speed_ref_max_mps"):
+        assert float(df.loc[rid][key]) == pytest.approx(m[key], rel=1e-12, abs=1e-12), key

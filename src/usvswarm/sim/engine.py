@@ -42,6 +42,8 @@ class SimConfig:
 
     dt_s: fixed step, s. t_max_s: time limit, s. record_dt_s: sampling of the result, s.
     gps_noise_m: standard deviation of the position noise the guidance sees, m (per axis).
+    gps_noise_tau_s: correlation time of that noise, s: 0 = white (independent every step),
+        > 0 = first-order Gauss-Markov (how GNSS errors behave: slow wander, not jitter).
     losses: ((vehicle, t_s), ...): vehicle stops responding at t_s (vehicle loss).
     """
 
@@ -49,7 +51,28 @@ class SimConfig:
     t_max_s: float = 3600.0
     record_dt_s: float = 0.5
     gps_noise_m: float = 0.0
+    gps_noise_tau_s: float = 0.0
     losses: tuple = ()
+
+
+def gps_noise(rng: np.random.Generator, n_steps: int, n: int, sigma_m: float, tau_s: float,
+              dt_s: float, previous: np.ndarray | None = None) -> np.ndarray:
+    """(n_steps, n, 2) position errors, m: white, or Gauss-Markov continuing ``previous``.
+
+    Gauss-Markov: e[k] = a e[k-1] + sqrt(1 - a^2) sigma w[k], a = exp(-dt/tau), stationary with
+    standard deviation sigma (the first sample is drawn from the stationary law).
+    """
+    w = rng.normal(0.0, sigma_m, (n_steps, n, 2))
+    if tau_s <= 0:
+        return w
+    from scipy.signal import lfilter
+
+    a = math.exp(-dt_s / tau_s)
+    if previous is None:
+        previous = rng.normal(0.0, sigma_m, (n, 2)) / a  # so that e[0] is stationary
+    zi = (a * previous)[None]
+    e, _ = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], w, axis=0, zi=zi)
+    return e
 
 
 def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offset_m=(0.0, 0.0),
@@ -227,10 +250,14 @@ def simulate(
     chunk = max(1, min(2000, int(2_000_000 // max(n, 1))))
     k = 0
     model_id = int(model)
+    last_noise = None
     while k < n_total:
         m = min(chunk, n_total - k)
-        noise = (rng.normal(0.0, config.gps_noise_m, (m, n, 2)) if use_noise
-                 else np.zeros((1, 1, 2)))
+        if use_noise:
+            noise = gps_noise(rng, m, n, config.gps_noise_m, config.gps_noise_tau_s, dt, last_noise)
+            last_noise = noise[-1]
+        else:
+            noise = np.zeros((1, 1, 2))
         done = _advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py, ppsi,
                         land_index, res, cur2, cur12, vt.as_array(), swarm.as_array(), model_id,
                         veh_p, record_every, r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen,

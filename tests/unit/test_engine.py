@@ -1,0 +1,52 @@
+"""Engine pieces: GPS noise processes, initial formations."""
+
+import numpy as np
+import pytest
+
+from usvswarm.planning.paths import SplinePath
+from usvswarm.scenario import Formation
+from usvswarm.sim.engine import gps_noise, initial_formation
+
+
+def test_white_and_gauss_markov_noise_statistics():
+    rng = np.random.default_rng(0)
+    w = gps_noise(rng, 20000, 3, 2.0, 0.0, 0.1)
+    assert w.std() == pytest.approx(2.0, rel=0.02)
+    lag1 = np.mean(w[1:] * w[:-1]) / w.var()
+    assert abs(lag1) < 0.03
+    rng = np.random.default_rng(1)
+    tau, dt = 5.0, 0.1
+    e1 = gps_noise(rng, 100000, 2, 2.0, tau, dt)
+    e2 = gps_noise(rng, 100000, 2, 2.0, tau, dt, previous=e1[-1])
+    e = np.concatenate([e1, e2])
+    assert e.std() == pytest.approx(2.0, rel=0.1)
+    lag = int(tau / dt)  # autocorrelation exp(-1) at one correlation time
+    rho = np.mean(e[lag:] * e[:-lag]) / e.var()
+    assert rho == pytest.approx(np.exp(-1.0), abs=0.08)
+    # continuity across chunks: the step at the seam is as small as any other step
+    seam = np.abs(e2[0] - e1[-1]).max()
+    assert seam < 6 * np.abs(np.diff(e1, axis=0)).std()
+
+
+@pytest.mark.parametrize("formation", list(Formation))
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 16])
+def test_formations_are_centred_on_the_start_and_spaced(formation, n):
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [100.0, 100.0]]))
+    pos, psi = initial_formation(path, n, formation, spacing_m=10.0)
+    full_block = formation is not Formation.GRID or int(np.sqrt(n)) ** 2 == n
+    if full_block:  # a partly filled grid block is centred on its bounding box, not its mean
+        np.testing.assert_allclose(pos.mean(0), [0.0, 0.0], atol=1e-9)
+    else:
+        np.testing.assert_allclose((pos.min(0) + pos.max(0)) / 2, [0.0, 0.0], atol=10.0)
+    np.testing.assert_allclose(psi, np.pi / 4)
+    if n > 1:
+        d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        assert d.min() == pytest.approx(10.0)
+
+
+def test_line_abreast_is_across_the_path():
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [100.0, 0.0]]))
+    pos, _ = initial_formation(path, 3, Formation.LINE_ABREAST, spacing_m=10.0, offset_m=(0.0, 15.0))
+    np.testing.assert_allclose(pos[:, 0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(sorted(pos[:, 1]), [5.0, 15.0, 25.0])
