@@ -67,6 +67,8 @@ def main(argv=None):
     ap.add_argument("--t-max", type=float, default=600.0, help="simulated seconds per run")
     ap.add_argument("--model", default="otter", choices=["otter", "kinematic"])
     ap.add_argument("--numpy-max-n", type=int, default=300)
+    ap.add_argument("--step-sizes", default="1024,16384",
+                    help="also print the wall time of one whole step (guidance + vehicles)")
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
     grid = GridMap(np.zeros((2000, 2000), bool), 3.6)
@@ -90,6 +92,20 @@ def main(argv=None):
             print(f"{n:>6} {args.model:>10} {rate:>15.0f} {np_rate:>14.0f} {rate / np_rate:>7.1f}x")
         else:
             print(f"{n:>6} {args.model:>10} {rate:>15.0f} {'-':>14} {'-':>8}")
+    print()
+    print(f"{'N':>6} {'model':>10} {'ms per whole step':>18}   (target at N = 16384: < 5 ms)")
+    for n in [int(s) for s in args.step_sizes.split(",") if s]:
+        pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
+        sw = SwarmParams(visibility_m=18.0)  # ~30 neighbours each in a 6 m lattice
+        for model in ("kinematic", "otter"):
+            simulate(path, None, pos, psi, vehicle=model, swarm=sw,
+                     config=SimConfig(t_max_s=0.2, record_dt_s=0.1))
+            t_sim = 5.0
+            t0 = time.perf_counter()
+            simulate(path, None, pos, psi, vehicle=model, swarm=sw,
+                     config=SimConfig(t_max_s=t_sim, record_dt_s=t_sim))
+            ms = (time.perf_counter() - t0) / (t_sim / 0.1) * 1e3
+            print(f"{n:>6} {model:>10} {ms:>18.2f}")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ For each swarm size N, vehicles are spread uniformly at a density giving ~30 nei
 within ``visibility_m`` each. Timed per step (best of several repeats):
 
 * ``cell``      cell-list kernel, serial (what ``guidance_step`` uses by default above N = 64)
-* ``cell_par``  cell-list kernel with prange over vehicles (``SwarmParams(parallel=True)``)
+* ``cell_par``  cell-list kernel with prange over vehicles (``interaction_sum_cell_list_parallel``)
 * ``allpairs``  exact O(N^2) numba kernel
 * ``numpy``     plain numpy O(N^2) reference (skipped above --numpy-max)
 * ``limit``     per-core limit measured in the same run: a plain numba loop over the exact

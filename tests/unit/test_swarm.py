@@ -131,10 +131,14 @@ def test_cell_list_sparse_layout_matches_all_pairs():
 
 
 def test_parallel_kernel_equals_serial():
+    from usvswarm.guidance.swarm import interaction_sum_cell_list_parallel
+
     rng = np.random.default_rng(8)
     pos = rng.uniform(0, 400, (300, 2))
     a = interaction_sum(pos, SwarmParams(use_cell_list=True))
-    b = interaction_sum(pos, SwarmParams(use_cell_list=True, parallel=True))
+    b = np.empty_like(a)
+    interaction_sum_cell_list_parallel(pos, np.ones(len(pos), bool),
+                                       SwarmParams(use_cell_list=True).as_array(), b)
     assert np.array_equal(a, b)
 
 

@@ -18,7 +18,7 @@ The numba kernel called by the simulation loop every step (callable from ``njit`
         resolution_m,  # float           GridMap.resolution_m
         current_en,    # float64 (M, 2)  current (m/s), M = 1 (uniform) or N (per vehicle)
         vt_params,     # float64 (7,)    VirtualTargetParams.as_array()
-        swarm_params,  # float64 (12,)   SwarmParams.as_array()
+        swarm_params,  # float64 (11,)   SwarmParams.as_array()
     )
     # s_dot (m/s), rho, nu (m, barycentre errors, Eq. 8), psi_star (rad, Eq. 10): floats
     # speed_ref (N,) m/s in [speed_min, speed_max] (0 for inactive vehicles)

@@ -47,8 +47,8 @@ Decisions on the pitfalls of ``NOTES.md``:
   sqrt and one divide per candidate (about 9/pi candidates per in-range pair). Symmetric
   evaluation (each pair once, added to both) was measured slower here, because the
   scatter to the second vehicle stops vectorisation, so each vehicle sums its own
-  neighbours: no cross-thread reductions, and the optional ``parallel`` (prange) kernel
-  equals the serial one bit for bit. Sums are reassociated (fastmath ``reassoc``; no
+  neighbours: no cross-thread reductions, and the prange kernel (benchmarks only, see
+  :func:`interaction_sum_cell_list_parallel`) equals the serial one bit for bit. Sums are reassociated (fastmath ``reassoc``; no
   ``nnan``/``ninf``), so all-pairs and cell list agree to rounding (1e-12), not bit for bit.
 """
 
@@ -87,8 +87,7 @@ SW_SPEED_MIN = 7
 SW_SPEED_MAX = 8
 SW_METHOD = 9
 SW_CELL_LIST_ABOVE_N = 10
-SW_PARALLEL = 11
-SW_NPARAMS = 12
+SW_NPARAMS = 11
 
 
 class NeighbourMethod(IntEnum):
@@ -114,8 +113,6 @@ class SwarmParams:
     speed_min_mps, speed_max_mps: reference speed bounds, m/s (paper 0.2, 1.5).
     use_cell_list: None = automatic (cell list above ``cell_list_above_n`` vehicles).
     cell_list_above_n: automatic switch size.
-    parallel: use the prange interaction kernel (deterministic; keep False inside
-        multi-threaded callers such as threaded Dask workers).
 
     ``as_array()`` layout: indices ``SW_*`` of this module.
     """
@@ -131,7 +128,6 @@ class SwarmParams:
     speed_max_mps: float = 1.5
     use_cell_list: bool | None = None
     cell_list_above_n: int = 64
-    parallel: bool = False
 
     def __post_init__(self):
         for name in ("alpha", "beta", "eta_m", "k_sat", "visibility_m", "eps_m", "speed_max_mps"):
@@ -164,7 +160,7 @@ class SwarmParams:
         return 5.0 * self.eta_m
 
     def as_array(self) -> np.ndarray:
-        """float64 (12,) array for the numba kernels (indices ``SW_*``)."""
+        """float64 (11,) array for the numba kernels (indices ``SW_*``)."""
         a = np.empty(SW_NPARAMS)
         a[SW_ALPHA] = self.alpha
         a[SW_BETA] = self.beta
@@ -180,7 +176,6 @@ class SwarmParams:
         else:
             a[SW_METHOD] = float(NeighbourMethod.CELL_LIST if self.use_cell_list else NeighbourMethod.ALL_PAIRS)
         a[SW_CELL_LIST_ABOVE_N] = float(self.cell_list_above_n)
-        a[SW_PARALLEL] = 1.0 if self.parallel else 0.0
         return a
 
     def to_dict(self) -> dict:
@@ -469,9 +464,13 @@ def interaction_sum_cell_list(positions, active, swarm_params, out):
         out[perm[k], 1] = sy
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=False, parallel=True)
 def interaction_sum_cell_list_parallel(positions, active, swarm_params, out):
-    """As :func:`interaction_sum_cell_list` with prange over vehicles.
+    """As :func:`interaction_sum_cell_list` with prange over vehicles (benchmarks only).
+
+    Not called by :func:`guidance_step`, and not cached: numba (0.68) can crash when cached
+    kernels call a ``parallel=True`` kernel that another process cached, so the simulation
+    stays serial and one-threaded per process (sweeps parallelise over runs instead).
 
     Deterministic: each vehicle sums its own neighbours in a fixed order (no cross-thread
     reductions), so the result equals the serial kernel's bit for bit.
@@ -525,8 +524,6 @@ def interaction_sum_kernel(positions, active, swarm_params, out):
         method = 1 if n > swarm_params[SW_CELL_LIST_ABOVE_N] else 0
     if method == 0:
         interaction_sum_all_pairs(positions, active, swarm_params, out)
-    elif swarm_params[SW_PARALLEL] != 0.0:
-        interaction_sum_cell_list_parallel(positions, active, swarm_params, out)
     else:
         interaction_sum_cell_list(positions, active, swarm_params, out)
 
