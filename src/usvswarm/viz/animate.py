@@ -81,7 +81,7 @@ def animate(result, grid, path, out_path, fps: float = 10, max_frames: int = 300
     fig.set_layout_engine("none")
     ax = fig.add_axes((0.1, 0.1, 0.8, 0.8))
     if grid is not None:
-        draw_map(ax, grid, legend=False)
+        draw_map(ax, grid, legend=False, max_pixels=int(2 * figsize[0] * dpi))
     else:
         label_map_axes(ax)
     if path is not None:
@@ -123,10 +123,38 @@ def animate(result, grid, path, out_path, fps: float = 10, max_frames: int = 300
         clock.set_text(f"t = {t[ti]:.1f} s")
         return [dots, bary, vt, clock, *trails]
 
-    anim = FuncAnimation(fig, update, frames=len(frames), blit=False, repeat=False)
     try:
-        with atomic_target(out_path) as tmp:
-            anim.save(tmp, writer=writer, dpi=dpi)
+        if suffix == ".gif":
+            _save_gif_blitted(fig, update, len(frames), out_path, fps, dpi)
+        else:
+            anim = FuncAnimation(fig, update, frames=len(frames), blit=False, repeat=False)
+            with atomic_target(out_path) as tmp:
+                anim.save(tmp, writer=writer, dpi=dpi)
     finally:
         fig.clear()
     return out_path
+
+
+def _save_gif_blitted(fig, update, n_frames: int, out_path: Path, fps: float, dpi: float) -> None:
+    """Draw the static background once, then only the moving artists per frame (blitting);
+    frames go to Pillow as one animated GIF. ~10x faster than redrawing the map each frame."""
+    from PIL import Image
+
+    fig.set_dpi(dpi)
+    moving = update(0)
+    for a in moving:
+        a.set_animated(True)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for k in range(n_frames):
+        moving = update(k)
+        canvas.restore_region(background)
+        for a in moving:
+            a.axes.draw_artist(a) if a.axes is not None else fig.draw_artist(a)
+        rgb = np.asarray(canvas.buffer_rgba())[..., :3]
+        images.append(Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE))
+    with atomic_target(out_path) as tmp:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=int(round(1000.0 / fps)), loop=0)

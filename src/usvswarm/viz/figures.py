@@ -73,12 +73,20 @@ def map_rgb(grid, safety_mask=None) -> np.ndarray:
     return img
 
 
-def draw_map(ax, grid, safety_mask=None, legend: bool = True):
-    """Draw ``grid`` on ``ax`` in map metres (row 0 north) and label the axes."""
+def draw_map(ax, grid, safety_mask=None, legend: bool = True, max_pixels: int | None = None):
+    """Draw ``grid`` on ``ax`` in map metres (row 0 north) and label the axes.
+
+    ``max_pixels``: decimate the image to at most this many pixels per side (animations:
+    the map is redrawn every frame); the extent is unchanged.
+    """
     from matplotlib.patches import Patch
 
+    img = map_rgb(grid, safety_mask)
+    if max_pixels is not None and max(img.shape[:2]) > max_pixels:
+        stride = int(np.ceil(max(img.shape[:2]) / max_pixels))
+        img = img[::stride, ::stride]
     ax.imshow(
-        map_rgb(grid, safety_mask),
+        img,
         extent=grid.extent_m,
         origin="upper",
         interpolation="nearest",
