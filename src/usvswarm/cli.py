@@ -150,9 +150,22 @@ def _summary(sc, m: dict, out: Path) -> str:
         f"  barycentre cross-track error: final {_fmt(m.get('centroid_xte_final_m'), ' m', 3)}, "
         f"RMS {_fmt(m.get('centroid_xte_rms_m'), ' m', 3)}; speed refs in "
         f"[{m['speed_ref_min_mps']:.2f}, {m['speed_ref_max_mps']:.2f}] m/s",
-        f"  simulated in {m['sim_wall_time_s']:.2f} s wall; outputs in {out}/ (report.html)",
+        f"  simulated in {m['sim_wall_time_s']:.2f} s wall{_compile_note()}; outputs in {out}/ "
+        "(report.html)",
     ]
     return "\n".join(lines)
+
+
+def _compile_note() -> str:
+    """Say so when the wall time includes numba's one-time compilation (first run)."""
+    try:
+        from usvswarm.sim.engine import _advance
+
+        if sum(_advance.stats.cache_misses.values()):
+            return " (includes one-time numba compilation; later runs load it from the cache)"
+    except Exception:  # noqa: BLE001 - a note only
+        pass
+    return ""
 
 
 def _point_args(args, end: str, grid):
