@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from usvswarm.geometry import wrap_angle
 from usvswarm.sim.result import SimResult
 
 
@@ -107,7 +108,7 @@ def compute_metrics(
     out["speed_ref_max_mps"] = float(np.nanmax(sref))
     err = np.where(act, result.speeds - result.speed_ref, np.nan)
     out["speed_tracking_rms_mps"] = float(np.sqrt(np.nanmean(err**2)))
-    herr = np.angle(np.exp(1j * (result.headings - result.heading_ref)))
+    herr = wrap_angle(result.headings - result.heading_ref)
     out["heading_tracking_rms_deg"] = float(np.degrees(np.sqrt(np.nanmean(np.where(act, herr, np.nan) ** 2))))
     step = np.linalg.norm(np.diff(pos, axis=0), axis=2)
     dt = np.diff(result.t)

@@ -17,6 +17,7 @@ import numpy as np
 
 from usvswarm.errors import MapError, UsvSwarmError
 from usvswarm.fileio import atomic_target
+from usvswarm.geometry import wrap_angle
 
 #: Muted sand for land, light blue for water, pale orange for the safety zone (RGB 0-255).
 LAND_RGB = (216, 200, 160)
@@ -405,9 +406,7 @@ def plot_speed_refs(result, speed_min_mps: float = SPEED_MIN_MPS,
 
 
 # -- speed and heading tracking (paper Figs. 14 / 17) ---------------------------------------
-def wrap_pi(a):
-    """Angle(s) wrapped to [-pi, pi)."""
-    return (np.asarray(a, float) + np.pi) % (2.0 * np.pi) - np.pi
+wrap_pi = wrap_angle  #: angle(s) wrapped to [-pi, pi) (usvswarm.geometry)
 
 
 def unwrap_pair(actual, reference):
