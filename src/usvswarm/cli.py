@@ -91,6 +91,8 @@ def cmd_run(args) -> int:
     if args.seed is not None:
         import dataclasses
 
+        if args.seed < 0:
+            raise CliError(f"--seed {args.seed}: must be a non-negative integer")
         sc = sc.replace(sim=dataclasses.replace(sc.sim, seed=args.seed))
     return _run_and_report(sc, args)
 

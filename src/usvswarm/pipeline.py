@@ -137,7 +137,23 @@ def make_path(waypoints_xy, kind: PathKind, grid: GridMap, safety_m: float, cell
         path = paths.smooth_path(wp, grid, safety_m, cells_xy=cells_xy)
     else:
         path = paths.SplinePath.from_waypoints(wp)
+    _check_path_on_water(path, grid)
     return path
+
+
+def _check_path_on_water(path, grid: GridMap) -> None:
+    """A reference path that crosses land or leaves the map is a user error, not a run."""
+    n = max(2, int(np.ceil(path.length / (0.5 * grid.resolution_m))) + 1)
+    s = np.linspace(0.0, path.length, n)
+    xy = np.asarray(path.position(s), float)
+    bad = grid.is_land_xy(xy[:, 0], xy[:, 1])
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        where = "leaves the map" if not grid.contains_xy(xy[k, 0], xy[k, 1]) else "crosses land"
+        raise PlanningError(
+            f"the reference path {where} at x {xy[k, 0]:.1f} m, y {xy[k, 1]:.1f} m "
+            f"(s = {s[k]:.1f} m of {path.length:.1f} m); move the waypoints or raise the safety distance"
+        )
 
 
 def make_plan(

@@ -175,6 +175,8 @@ class SimSection:
             raise ValueError(f"t_max_s must be > 0, got {self.t_max_s!r}")
         if self.record_dt_s < self.dt_s:
             raise ValueError(f"record_dt_s must be >= dt_s, got {self.record_dt_s!r}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
         if self.gps_noise_m < 0:
             raise ValueError(f"gps_noise_m must be >= 0, got {self.gps_noise_m!r}")
         if self.gps_noise_tau_s < 0:

@@ -126,3 +126,15 @@ def test_plan_geotiff_without_georeference(tmp_path):
     res = run_cli("plan", "--map", str(f), "--start", "1,1", "--goal", "5,5",
                   "--out", str(tmp_path / "o"))
     assert_one_line_error(res, "plain.tif", "georeference")
+
+
+def test_scenario_path_over_land(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('[map]\nsource = "portsmouth"\n[path]\nwaypoints_px = [[520, 730], [700, 400]]\n')
+    assert_one_line_error(run_cli("run", str(f), "--out", str(tmp_path / "o")), "crosses land")
+
+
+def test_negative_seed(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text("[sim]\nseed = -3\n")
+    assert_one_line_error(run_cli("run", str(f), "--out", str(tmp_path / "o")), "sim", "seed")
