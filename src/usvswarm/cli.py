@@ -150,7 +150,8 @@ def _summary(sc, m: dict, out: Path) -> str:
         f"collisions {m['collisions']}  groundings {m['groundings']}  "
         f"min shore distance {_fmt(m['min_shore_distance_m'], ' m')}",
         f"  barycentre cross-track error: final {_fmt(m.get('centroid_xte_final_m'), ' m', 3)}, "
-        f"RMS {_fmt(m.get('centroid_xte_rms_m'), ' m', 3)}; speed refs in "
+        f"RMS {_fmt(m.get('centroid_xte_rms_m'), ' m', 3)} "
+        f"(second half {_fmt(m.get('centroid_xte_rms_second_half_m'), ' m', 3)}); speed refs in "
         f"[{m['speed_ref_min_mps']:.2f}, {m['speed_ref_max_mps']:.2f}] m/s",
         f"  simulated in {m['sim_wall_time_s']:.2f} s wall{_compile_note()}; outputs in {out}/ "
         "(report.html)",

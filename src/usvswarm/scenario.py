@@ -242,6 +242,8 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{p}: cannot read scenario ({exc})") from None
     sc = _parse(text, str(p))
+    if sc.name == Scenario.name and "name" not in tomllib.loads(text):
+        sc = dataclasses.replace(sc, name=p.stem)  # an unnamed scenario is named after its file
     return dataclasses.replace(sc, base_dir=str(p.resolve().parent))
 
 
