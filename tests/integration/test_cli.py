@@ -122,3 +122,18 @@ def test_scenario_show_is_a_starting_file(tmp_path):
 def test_map_command_bad_bbox():
     res = cli("map", "--bbox", "1,2,3", "--resolution-m", "5", "--out", "x.tif")
     assert res.returncode == 2 and "--bbox" in res.stderr
+
+
+def test_map_command_builds_a_georeferenced_map(tmp_path):
+    """`usvswarm map` from the full OSM data: Portsmouth entrance area, then plan on it."""
+    out = tmp_path / "entrance.tif"
+    res = cli("map", "--bbox", "-1.1200,50.7850,-1.1000,50.7950", "--resolution-m", "10",
+              "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    from usvswarm.maps.io import load_map
+
+    g = load_map(out)
+    assert g.georef is not None and g.resolution_m == 10.0
+    assert 0.2 < g.land.mean() < 0.8  # land and water both present
+    x, y = g.lonlat_to_xy(-1.1105, 50.7900)  # the harbour entrance is water
+    assert not g.is_land_xy(float(x), float(y))

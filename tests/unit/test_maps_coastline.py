@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import os
 import sys
 import time
 
@@ -309,13 +308,13 @@ def test_map_from_bbox_rejects(bbox, res, match):
 def test_map_from_bbox_without_roaring_landmask(monkeypatch):
     coastline._osm_land_index.cache_clear()
     monkeypatch.setitem(sys.modules, "roaring_landmask", None)  # import fails
-    with pytest.raises(MapError, match=r"pip install 'usvswarm\[coastline\]'"):
+    with pytest.raises(MapError, match=r"pip install roaring-landmask"):
         map_from_bbox(-1.12, 50.78, -1.10, 50.80, 10.0)
     coastline._osm_land_index.cache_clear()
 
 
-@pytest.mark.skipif(not os.environ.get("USVSWARM_SLOW"), reason="loads 1 GB of OSM polygons")
-def test_map_from_bbox_real_osm_matches_shipped_extract():  # pragma: no cover - slow
+def test_map_from_bbox_real_osm_matches_shipped_extract():
+    """The full OSM data (~10 s, ~1 GB) rasterises to exactly the shipped Portsmouth extract."""
     info = portsmouth_info()
     g = map_from_bbox(*info["map_bbox_lonlat"], 3.6)
     ref = map_from_bbox(*info["map_bbox_lonlat"], 3.6, polygons=portsmouth_polygons())

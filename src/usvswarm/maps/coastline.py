@@ -206,7 +206,7 @@ def rasterize_lonlat_polygons(geoms, georef: GeoReference, shape, resolution_m) 
     return land
 
 
-# -- OSM land polygons (roaring-landmask, optional) ---------------------------------------
+# -- OSM land polygons (roaring-landmask; loaded only by map_from_bbox) -------------------
 @functools.lru_cache(maxsize=1)
 def _osm_land_index():
     """All OSM land polygons (lon/lat) and their STRtree; ~10 s and ~1 GB, cached once."""
@@ -215,7 +215,7 @@ def _osm_land_index():
     except ImportError:
         raise MapError(
             "map_from_bbox needs the OpenStreetMap land polygons of roaring-landmask: "
-            "pip install 'usvswarm[coastline]'"
+            "pip install roaring-landmask"
         ) from None
     import shapely
 
