@@ -183,6 +183,11 @@ def make_plan(
         current_en=tuple(current_en) if use_current else None,
         speed_mps=speed_mps if use_current else None,
     )
+    if len(route.cells) < 2:
+        raise PlanningError(
+            f"start (x {start_xy[0]:.1f} m, y {start_xy[1]:.1f} m) and goal (x {goal_xy[0]:.1f} m, "
+            f"y {goal_xy[1]:.1f} m) are in the same cell: nothing to plan"
+        )
     trav = traversable_mask(grid, safety_m)
     wp_cells = prune_waypoints(route.cells, trav)
     wp = grid.cells_to_xy(wp_cells)
