@@ -36,7 +36,8 @@ def test_demo_writes_the_run_folder(demo_dir):
     for name in ["scenario.toml", "plan.json", "map.npy", "metrics.json", "trajectories.csv",
                  "report.html", "plan.png", "path.csv"]:
         assert (demo_dir / name).is_file(), name
-    for fig in ["tracks", "speed_refs", "tracking", "separation", "shore_clearance", "cross_track"]:
+    for fig in ["tracks", "formations", "speed_refs", "tracking", "separation", "shore_clearance",
+                "cross_track"]:
         assert (demo_dir / "figures" / f"{fig}.png").is_file(), fig
     m = json.loads((demo_dir / "metrics.json").read_text())
     for k in REQUIRED_METRICS:

@@ -308,7 +308,8 @@ def test_make_run_figures_writes_all_pngs(tmp_path, n):
     figs = make_run_figures(res, make_grid(), PATH, {"min_separation_m": 5.1}, tmp_path,
                             dpi=50)
     elapsed = time.perf_counter() - t0
-    names = ["tracks", "speed_refs", "tracking", "separation", "shore_clearance", "cross_track"]
+    names = ["tracks", "formations", "speed_refs", "tracking", "separation", "shore_clearance",
+             "cross_track"]
     assert list(figs) == names
     for name in names:
         assert figs[name] == tmp_path / "figures" / f"{name}.png"
@@ -339,7 +340,7 @@ def test_write_report_is_self_contained_and_escaped(tmp_path):
     assert out == tmp_path / "report.html"
     page = out.read_text(encoding="utf-8")
     imgs = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
-    assert len(imgs) == len(figs) == 6
+    assert len(imgs) == len(figs) == 7
     assert all(base64.b64decode(b).startswith(PNG_MAGIC) for b in imgs)
     assert 'src="http' not in page and "<link" not in page and "<script" not in page
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in page

@@ -8,6 +8,7 @@ from usvswarm.viz.animate import animate
 from usvswarm.viz.figures import (
     make_run_figures,
     plot_cross_track,
+    plot_formations,
     plot_plan,
     plot_separation,
     plot_shore_clearance,
@@ -27,6 +28,7 @@ __all__ = [
     "plot_shore_clearance",
     "plot_speed_refs",
     "plot_tracking",
+    "plot_formations",
     "plot_tracks",
     "save_figure",
     "write_report",

@@ -371,6 +371,63 @@ def plot_tracks(result, grid=None, path=None, ax=None, n_formations: int = 3,
     return fig
 
 
+def plot_formations(result, grid=None, path=None, n_formations: int = 3, window_s: float = 60.0,
+                    *, figsize=None, dpi: float = 100.0):
+    """Zoomed panels on the initial, intermediate and final formation (paper Figs. 12/15).
+
+    On a route kilometres long the formation is a few pixels in :func:`plot_tracks`; each
+    panel here is centred on the barycentre at one instant, shows every vehicle's track over
+    ``window_s`` seconds around it, the reference path, the formation polygon and a 2 eta
+    scale, on the same metric scale in every panel.
+    """
+    from matplotlib.patches import Polygon
+
+    T, N = _check_result(result)
+    pos = masked_positions(result)
+    t = np.asarray(result.t, float)
+    cen = np.asarray(result.centroid, float)
+    f_idx = np.unique(np.linspace(0, T - 1, max(int(n_formations), 1)).round().astype(int))
+    k = len(f_idx)
+    fig = new_figure(figsize or (4.2 * k, 4.4), dpi)
+    axes = fig.subplots(1, k, squeeze=False)[0]
+    # one half-width for all panels: the largest formation radius, with a margin
+    radii = [np.nanmax(np.linalg.norm(pos[fi] - cen[fi], axis=1)) for fi in f_idx]
+    half = max(1.6 * max(radii) if np.isfinite(max(radii)) else 10.0, 15.0)
+    colors = vehicle_colors(N) if N <= LARGE_N else None
+    fcols = formation_colors(k)
+    dt = float(np.median(np.diff(t))) if T > 1 else 1.0
+    w = max(int(round(0.5 * window_s / dt)), 1) if dt > 0 else 1
+    ps = np.asarray(path.sample(4000), float) if path is not None else None
+    for j, (ax, fi) in enumerate(zip(axes, f_idx)):
+        if grid is not None:
+            draw_map(ax, grid, legend=False)
+        else:
+            label_map_axes(ax)
+        if ps is not None:
+            ax.plot(ps[:, 0], ps[:, 1], "--", color="k", lw=1.0, label="reference path")
+        lo, hi = max(fi - w, 0), min(fi + w, T - 1) + 1
+        for i in range(N):
+            ax.plot(pos[lo:hi, i, 0], pos[lo:hi, i, 1], "-", lw=0.8 if colors else 0.3,
+                    color=colors[i] if colors else "tab:blue", alpha=1.0 if colors else 0.4)
+        ax.plot(cen[lo:hi, 0], cen[lo:hi, 1], "-", color="magenta", lw=1.4, label="barycentre")
+        pts = pos[fi][np.isfinite(pos[fi]).all(axis=1)]
+        if colors and len(pts) >= 3:
+            ax.add_patch(Polygon(_order_around_centroid(pts), closed=True, fill=False,
+                                 edgecolor=fcols[j], lw=1.2))
+        ax.scatter(pts[:, 0], pts[:, 1], s=36 if colors else 4,
+                   c=colors if colors and len(pts) == N else "tab:blue",
+                   edgecolors="k" if colors else "none", linewidths=0.6, zorder=6)
+        ax.set_xlim(cen[fi, 0] - half, cen[fi, 0] + half)
+        ax.set_ylim(cen[fi, 1] - half, cen[fi, 1] + half)
+        ax.set_title(f"t = {t[fi]:.0f} s (tracks +/- {0.5 * window_s:.0f} s)", fontsize=9)
+        if j > 0:
+            ax.set_ylabel("")
+    axes[0].legend(loc="upper left", fontsize=7)
+    fig.suptitle(f"Formations, N = {N}: initial, intermediate, final (cf. paper Figs. 12/15)",
+                 fontsize=10)
+    return fig
+
+
 # -- reference speeds (paper Figs. 13 / 16) -------------------------------------------------
 def plot_speed_refs(result, speed_min_mps: float = SPEED_MIN_MPS,
                     speed_max_mps: float = SPEED_MAX_MPS, *, figsize=(7.5, 4.0),
@@ -618,7 +675,7 @@ def plot_cross_track(result, *, figsize=(7.5, 4.5), dpi: float = 100.0):
 # -- everything for a run folder --------------------------------------------------------------
 def make_run_figures(result, grid, path, metrics, out_dir, eta_m: float = 3.0,
                      collision_m: float = 2.0, *, dpi: float = 110.0) -> dict[str, Path]:
-    """Write tracks, speed_refs, tracking, separation, shore_clearance and cross_track PNGs.
+    """Write tracks, formations, speed_refs, tracking, separation, shore_clearance, cross_track.
 
     Files go to ``out_dir/figures/<name>.png``; each figure is closed after saving. Speed
     bounds are taken from ``metrics["speed_min_mps"]`` / ``["speed_max_mps"]`` when present.
@@ -630,6 +687,7 @@ def make_run_figures(result, grid, path, metrics, out_dir, eta_m: float = 3.0,
     fig_dir = Path(out_dir) / "figures"
     makers = {
         "tracks": lambda: plot_tracks(result, grid=grid, path=path, dpi=dpi),
+        "formations": lambda: plot_formations(result, grid=grid, path=path, dpi=dpi),
         "speed_refs": lambda: plot_speed_refs(result, vmin, vmax, dpi=dpi),
         "tracking": lambda: plot_tracking(result, dpi=dpi),
         "separation": lambda: plot_separation(result, eta_m, collision_m, dpi=dpi),
