@@ -13,10 +13,11 @@ from usvswarm.geometry import wrap_angle
 from usvswarm.sim.result import SimResult
 
 
-def pair_distance_stats(positions: np.ndarray, active: np.ndarray | None = None):
+def pair_distance_stats(positions: np.ndarray):
     """Per-sample minimum pairwise distance (T,) and the nearest-neighbour distance (T, N).
 
-    Uses a KD-tree per sample, O(N log N); inf where fewer than two vehicles.
+    Every vehicle counts, lost ones included: a vehicle that stopped responding still floats
+    there and can be hit. KD-tree per sample, O(N log N); inf where fewer than two vehicles.
     """
     from scipy.spatial import cKDTree
 

@@ -250,16 +250,17 @@ def test_unwrap_pair_keeps_the_true_error(act, ref):
 
 
 # -- separation ---------------------------------------------------------------------------------
-def test_separation_series_analytic_and_ignores_inactive():
+def test_separation_series_analytic_and_counts_lost_vehicles():
     res = make_result(3, 10)
     res.positions[:] = np.array([[0.0, 0.0], [5.0, 0.0], [12.0, 0.0]])
     _, min_sep, nn = separation_series(res)
     np.testing.assert_allclose(min_sep, 5.0)
     np.testing.assert_allclose(nn[0], [5.0, 5.0, 7.0])
+    # a lost vehicle still floats there: it is still an obstacle (as in metrics.json)
     res.active[5:, 0] = False
     _, min_sep, nn = separation_series(res)
-    np.testing.assert_allclose(min_sep[5:], 7.0)
-    assert np.isnan(nn[5:, 0]).all()
+    np.testing.assert_allclose(min_sep[5:], 5.0)
+    np.testing.assert_allclose(nn[5:, 0], 5.0)
 
 
 @settings(max_examples=25, deadline=None)

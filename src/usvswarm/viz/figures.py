@@ -526,25 +526,17 @@ def plot_tracking(result, max_vehicles: int = 4, *, figsize=None, dpi: float = 1
 def separation_series(result, max_samples: int = 1000):
     """Per-sample minimum pairwise separation and per-vehicle nearest-neighbour distances.
 
-    Returns ``(idx, min_sep_m (S,), nn_m (S, N))`` for the sampled indices ``idx``; inactive
-    vehicles are ignored (NaN in ``nn_m``). Nearest neighbours via ``scipy.spatial.cKDTree``
-    (k = 2), one vectorised query per sample.
+    Returns ``(idx, min_sep_m (S,), nn_m (S, N))`` for the sampled indices ``idx``, computed
+    by :func:`usvswarm.metrics.pair_distance_stats` (the numbers of ``metrics.json``: lost
+    vehicles still count as obstacles); NaN where fewer than two vehicles.
     """
-    from scipy.spatial import cKDTree
+    from usvswarm.metrics import pair_distance_stats
 
     T, N = _check_result(result)
     idx = time_stride(T, max_samples)
-    pos = np.asarray(result.positions, float)
-    act = np.asarray(result.active, bool) & np.isfinite(pos).all(axis=2)
-    nn = np.full((len(idx), N), np.nan)
-    for k, ti in enumerate(idx):
-        sel = np.flatnonzero(act[ti])
-        if len(sel) < 2:
-            continue
-        d, _ = cKDTree(pos[ti, sel]).query(pos[ti, sel], k=2)
-        nn[k, sel] = d[:, 1]
-    min_sep = np.where(np.isfinite(nn), nn, np.inf).min(axis=1)
-    min_sep[~np.isfinite(min_sep)] = np.nan
+    min_sep, nn = pair_distance_stats(np.asarray(result.positions, float)[idx])
+    min_sep = np.where(np.isfinite(min_sep), min_sep, np.nan)
+    nn = np.where(np.isfinite(nn), nn, np.nan)
     return idx, min_sep, nn
 
 
