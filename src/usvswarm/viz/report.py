@@ -144,7 +144,8 @@ def _metrics_table(metrics: Mapping) -> str:
     return "\n".join(out)
 
 
-def _png_data_uri(path: Path) -> str:
+def png_data_uri(path: Path) -> str:
+    """A PNG file as a ``data:`` URI (self-contained HTML); ExportError if it is not a PNG."""
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
@@ -189,7 +190,7 @@ def render_report(figures: Mapping[str, Path], metrics: Mapping, scenario_toml: 
         parts.append("<p>No figures.</p>")
     for name, path in figures.items():
         path = Path(path)
-        uri = _gif_data_uri(path) if path.suffix.lower() == ".gif" else _png_data_uri(path)
+        uri = _gif_data_uri(path) if path.suffix.lower() == ".gif" else png_data_uri(path)
         cap = caps.get(name, name.replace("_", " "))
         parts.append(
             f'<figure id="fig-{esc(name)}"><img src="{uri}" alt="{esc(name)}">'

@@ -8,12 +8,13 @@ matplotlib is imported lazily and draws on the Agg canvas (no screen needed).
 
 from __future__ import annotations
 
-import base64
 import html
 import math
 from pathlib import Path
 
 import numpy as np
+
+from usvswarm.viz.report import png_data_uri
 
 #: Caption of each summary figure (key = file stem without the axis name).
 CAPTIONS = {
@@ -280,8 +281,7 @@ def render_sweep_summary(df, axes: list[str], figures: dict[str, Path], sweep_to
             for r in xte]))
     parts.append("<h2>Figures</h2>")
     for name, path in figures.items():
-        data = Path(path).read_bytes()
-        uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+        uri = png_data_uri(Path(path))
         cap = CAPTIONS.get(name.split("_")[0] if name.startswith("success") else name, name)
         parts.append(f'<figure id="fig-{esc(name)}"><img src="{uri}" alt="{esc(name)}">'
                      f"<figcaption><b>{esc(name)}</b>: {esc(cap)}.</figcaption></figure>")
