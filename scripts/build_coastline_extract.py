@@ -148,7 +148,7 @@ def main(argv=None) -> int:
         "roaring_landmask_version": coastline.roaring_landmask_version(),
         "licence": "ODbL-1.0 (Open Database License)",
         "attribution": coastline.OSM_ATTRIBUTION,
-        "extracted_utc": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "extracted_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "polygons": int(len(polys)),
         "vertices": int(shapely.get_num_coordinates(geom)),
         "wkb_file": coastline.PORTSMOUTH_WKB,

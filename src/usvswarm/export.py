@@ -98,7 +98,7 @@ GEO_FORMATS = frozenset(
     {ExportFormat.GEOJSON, ExportFormat.GPX, ExportFormat.KML, ExportFormat.QGC_WPL,
      ExportFormat.MOOS}
 )
-DEFAULT_START_TIME = _dt.datetime(2020, 1, 1, tzinfo=_dt.timezone.utc)
+DEFAULT_START_TIME = _dt.datetime(2020, 1, 1, tzinfo=_dt.UTC)
 
 _ALIASES = {
     "geojson": ExportFormat.GEOJSON, "json": ExportFormat.GEOJSON,
@@ -450,8 +450,8 @@ def _parse_time(value, where: str) -> _dt.datetime:
     else:
         raise ExportError(f"{where}: expected an ISO-8601 time, got {value!r}")
     if t.tzinfo is None:
-        t = t.replace(tzinfo=_dt.timezone.utc)
-    return t.astimezone(_dt.timezone.utc)
+        t = t.replace(tzinfo=_dt.UTC)
+    return t.astimezone(_dt.UTC)
 
 
 def _positive(value, where: str) -> float | None:

@@ -10,11 +10,10 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-
-import tomllib
 
 from usvswarm.config import from_dict, to_dict
 from usvswarm.errors import ScenarioError

@@ -49,13 +49,13 @@ import json
 import math
 import os
 import time
+import tomllib
 import uuid
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 from usvswarm.config import from_dict, to_dict
 from usvswarm.errors import ScenarioError

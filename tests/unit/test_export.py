@@ -235,7 +235,7 @@ def test_gpx(run):
     gpx = gpxpy.parse((d / "export" / "tracks.gpx").read_text())
     assert gpx.version == "1.1"
     assert len(gpx.tracks) == 3
-    start = dt.datetime(2020, 1, 1, tzinfo=dt.timezone.utc)
+    start = dt.datetime(2020, 1, 1, tzinfo=dt.UTC)
     for i, trk in enumerate(gpx.tracks):
         assert trk.name == f"vehicle {i}"
         pts = trk.segments[0].points
@@ -261,13 +261,13 @@ def test_gpx_start_time_option_and_scenario(tmp_path):
                options=ExportOptions(start_time="2024-06-01T12:00:00Z"))
     gpx = gpxpy.parse((tmp_path / "a" / "export" / "tracks.gpx").read_text())
     p = gpx.tracks[0].segments[0].points
-    assert p[0].time == dt.datetime(2024, 6, 1, 12, tzinfo=dt.timezone.utc)
-    assert p[3].time == dt.datetime(2024, 6, 1, 12, 0, 1, 500000, tzinfo=dt.timezone.utc)
+    assert p[0].time == dt.datetime(2024, 6, 1, 12, tzinfo=dt.UTC)
+    assert p[3].time == dt.datetime(2024, 6, 1, 12, 0, 1, 500000, tzinfo=dt.UTC)
     _write_run(tmp_path / "b", scenario="start_time_utc = 2021-03-04T05:06:07Z\n")
     export_run(tmp_path / "b", "gpx")
     gpx = gpxpy.parse((tmp_path / "b" / "export" / "tracks.gpx").read_text())
     assert gpx.tracks[0].segments[0].points[0].time == dt.datetime(
-        2021, 3, 4, 5, 6, 7, tzinfo=dt.timezone.utc)
+        2021, 3, 4, 5, 6, 7, tzinfo=dt.UTC)
 
 
 def test_kml(run):
