@@ -240,18 +240,22 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{p}: cannot read scenario ({exc})") from None
-    sc = _parse(text, str(p))
-    if sc.name == Scenario.name and "name" not in tomllib.loads(text):
-        sc = dataclasses.replace(sc, name=p.stem)  # an unnamed scenario is named after its file
+    data = _toml(text, str(p))
+    if "name" not in data:
+        data["name"] = p.stem  # an unnamed scenario is named after its file
+    sc = scenario_from_dict(data, str(p))
     return dataclasses.replace(sc, base_dir=str(p.resolve().parent))
 
 
-def _parse(text: str, where: str) -> Scenario:
+def _toml(text: str, where: str) -> dict:
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{where}: not valid TOML ({exc})") from None
-    return scenario_from_dict(data, where)
+
+
+def _parse(text: str, where: str) -> Scenario:
+    return scenario_from_dict(_toml(text, where), where)
 
 
 def builtin_scenario_text(name: str) -> str:
