@@ -21,14 +21,19 @@ def assert_one_line_error(res, *needles):
         assert n in lines[0], lines[0]
 
 
+def run_scenario_text(tmp_path, text):
+    """``usvswarm run`` of a scenario file holding ``text``."""
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    return run_cli("run", str(f), "--out", str(tmp_path / "o"))
+
+
 def test_unknown_scenario(tmp_path):
     assert_one_line_error(run_cli("run", "nowhere.toml", "--out", str(tmp_path / "o")), "nowhere.toml")
 
 
 def test_bad_scenario_key(tmp_path):
-    f = tmp_path / "s.toml"
-    f.write_text('[swarm]\nalpha = "x"\n')
-    assert_one_line_error(run_cli("run", str(f), "--out", str(tmp_path / "o")), "swarm.alpha")
+    assert_one_line_error(run_scenario_text(tmp_path, '[swarm]\nalpha = "x"\n'), "swarm.alpha")
 
 
 def test_plan_map_not_an_image(tmp_path):
@@ -129,12 +134,9 @@ def test_plan_geotiff_without_georeference(tmp_path):
 
 
 def test_scenario_path_over_land(tmp_path):
-    f = tmp_path / "s.toml"
-    f.write_text('[map]\nsource = "portsmouth"\n[path]\nwaypoints_px = [[520, 730], [700, 400]]\n')
-    assert_one_line_error(run_cli("run", str(f), "--out", str(tmp_path / "o")), "crosses land")
+    text = '[map]\nsource = "portsmouth"\n[path]\nwaypoints_px = [[520, 730], [700, 400]]\n'
+    assert_one_line_error(run_scenario_text(tmp_path, text), "crosses land")
 
 
 def test_negative_seed(tmp_path):
-    f = tmp_path / "s.toml"
-    f.write_text("[sim]\nseed = -3\n")
-    assert_one_line_error(run_cli("run", str(f), "--out", str(tmp_path / "o")), "sim", "seed")
+    assert_one_line_error(run_scenario_text(tmp_path, "[sim]\nseed = -3\n"), "sim", "seed")
