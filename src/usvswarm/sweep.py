@@ -613,7 +613,7 @@ def prepare_sweep_dir(out: Path, info: dict, spec: SweepSpec, resume: bool) -> l
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"--out {out}: exists and is not a folder")
     existing: list[dict] = []
-    if out.exists() and any(p.name not in (LOCK_NAME,) for p in out.iterdir()):
+    if out.exists() and any(p.name != LOCK_NAME for p in out.iterdir()):
         old = out / "sweep.json"
         try:
             same = json.loads(old.read_text("utf-8")).get("fingerprint") == info["fingerprint"]

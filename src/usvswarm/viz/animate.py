@@ -152,7 +152,7 @@ def _save_gif_blitted(fig, update, n_frames: int, out_path: Path, fps: float, dp
         moving = update(k)
         canvas.restore_region(background)
         for a in moving:
-            a.axes.draw_artist(a) if a.axes is not None else fig.draw_artist(a)
+            (a.axes or fig).draw_artist(a)
         rgb = np.asarray(canvas.buffer_rgba())[..., :3]
         images.append(Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE))
     with atomic_target(out_path) as tmp:
