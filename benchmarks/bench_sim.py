@@ -2,9 +2,12 @@
 
 Compares the compiled engine (``usvswarm.sim.engine.simulate``: one numba loop over time)
 with a plain-numpy step loop of the same equations (VT guidance, all-pairs saturated
-aggregation, kinematic vehicles) measured in the same run.
+aggregation, kinematic vehicles) measured in the same run. Then the wall time of one whole
+simulation step at large N, on one thread and on all numba threads (the engine threads its
+per-vehicle loops from ``THREADED_MIN_N`` vehicles).
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
+    NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import argparse
 import math
 import time
 
+import numba
 import numpy as np
 
 from usvswarm.guidance.swarm import SwarmParams
@@ -93,20 +97,36 @@ def main(argv=None):
         else:
             print(f"{n:>6} {args.model:>10} {rate:>15.0f} {'-':>14} {'-':>8}")
     print()
-    print(f"{'N':>6} {'model':>10} {'ms per whole step':>18}   (target at N = 16384: < 5 ms)")
+    default_threads = numba.get_num_threads()
+    print(f"whole step (measured guidance + vehicles + bookkeeping, ms; setup excluded by "
+          f"differencing {STEPS_A} and {STEPS_B} steps); target at N = 16384: < 5 ms")
+    print(f"{'N':>6} {'model':>10} {'1 thread':>9} {f'{default_threads} threads':>10} {'speed-up':>9}")
     for n in [int(s) for s in args.step_sizes.split(",") if s]:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
         sw = SwarmParams(visibility_m=18.0)  # ~30 neighbours each in a 6 m lattice
         for model in ("kinematic", "otter"):
-            simulate(path, None, pos, psi, vehicle=model, swarm=sw,
-                     config=SimConfig(t_max_s=0.2, record_dt_s=0.1))
-            t_sim = 5.0
-            t0 = time.perf_counter()
-            simulate(path, None, pos, psi, vehicle=model, swarm=sw,
-                     config=SimConfig(t_max_s=t_sim, record_dt_s=t_sim))
-            ms = (time.perf_counter() - t0) / (t_sim / 0.1) * 1e3
-            print(f"{n:>6} {model:>10} {ms:>18.2f}")
+            ms = [step_ms(path, pos, psi, model, sw, th) for th in (1, 0)]
+            print(f"{n:>6} {model:>10} {ms[0]:>9.2f} {ms[1]:>10.2f} {ms[0] / ms[1]:>8.2f}x")
 
+
+STEPS_A, STEPS_B = 20, 120
+
+
+def step_ms(path, pos, psi, model, sw, threads, repeats=3) -> float:
+    """Wall time of one simulation step (ms), recording every 0.5 s as a scenario does: best
+    over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
+    cancels the per-run set-up."""
+    def run(steps):
+        t0 = time.perf_counter()
+        simulate(path, None, pos, psi, vehicle=model, swarm=sw,
+                 config=SimConfig(t_max_s=steps * 0.1, record_dt_s=0.5, threads=threads))
+        return time.perf_counter() - t0
+
+    run(2)  # compile / load the cache
+    best = math.inf
+    for _ in range(repeats):
+        best = min(best, (run(STEPS_B) - run(STEPS_A)) / (STEPS_B - STEPS_A))
+    return best * 1e3
 
 if __name__ == "__main__":
     main()

@@ -11,11 +11,13 @@ within ``visibility_m`` each. Timed per step (best of several repeats):
                 neighbour lists (CSR) doing one sqrt and one divide per pair, nothing else
 * ``limit_simd`` the same loop compiled with the kernel's fastmath flags (vectorised with
                 gathers): a stricter limit
-* ``step``      the whole ``guidance_step`` (VT + aggregation + shore + references)
+* ``step``      the whole ``guidance_step`` (VT + aggregation + shore + references), serial
+* ``step_par``  the same step on all numba threads (as the engine runs it for large swarms)
 
 Rates are in-range (ordered) pair interactions per second; ``%lim`` is the ratio of a
-kernel's per-core rate to the limit (``%simd`` to limit_simd). Targets: serial cell kernel >= 50 % of the limit, whole
-step at N = 16384 < 5 ms.
+kernel's per-core rate to the limit (``%simd`` to limit_simd). Target: serial cell kernel
+>= 50 % of the limit. The whole simulation step (guidance + vehicles) is timed by
+``bench_sim.py``.
 
     python benchmarks/bench_swarm.py
     python benchmarks/bench_swarm.py --sizes 1024 16384 --threads 1
@@ -41,6 +43,15 @@ from usvswarm.guidance.swarm import (
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 
 NEIGHBOURS = 30.0
+
+
+@numba.njit(cache=True, parallel=True)
+def _guidance_step_threaded(positions, velocities, headings, active, s_m, path_ds_m, path_x,
+                            path_y, path_psi, land_index, resolution_m, current_en, vt_params,
+                            swarm_params):
+    """``guidance_step`` with its per-vehicle ``prange`` loops on all numba threads."""
+    return guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_x, path_y,
+                         path_psi, land_index, resolution_m, current_en, vt_params, swarm_params)
 
 
 @numba.njit(cache=True)
@@ -155,13 +166,16 @@ def run_size(n, p: SwarmParams, rng, threads, numpy_max, allpairs_max) -> str:
     cur = np.zeros((1, 2))
     vt = VirtualTargetParams().as_array()
     step_prm = SwarmParams().as_array()
-    t_step = best_time(lambda: guidance_step(pos, zeros, heads, act, 10.0, 0.5, path_x, path_y,
-                                              path_y, land, 1.0, cur, vt, step_prm))
+    step_args = (pos, zeros, heads, act, 10.0, 0.5, path_x, path_y, path_y, land, 1.0, cur, vt,
+                 step_prm)
+    t_step = best_time(lambda: guidance_step(*step_args))
+    t_step_par = best_time(lambda: _guidance_step_threaded(*step_args))
     r_lim, r_simd = npairs / t_lim, npairs / t_simd
     r_cell, r_par = npairs / t_cell, npairs / t_par
     return (f"{n:>6} {npairs:>9} {r_lim / 1e6:8.1f}M {r_simd / 1e6:8.1f}M {r_cell / 1e6:8.1f}M "
             f"{100 * r_cell / r_lim:4.0f}% {100 * r_cell / r_simd:5.0f}% {r_par / 1e6:8.1f}M "
-            f"{100 * r_par / (threads * r_lim):8.0f}% {all_s} {np_s} {1e3 * t_step:8.3f}")
+            f"{100 * r_par / (threads * r_lim):8.0f}% {all_s} {np_s} {1e3 * t_step:8.3f} "
+            f"{1e3 * t_step_par:8.3f}")
 
 
 def main(argv=None):
@@ -180,7 +194,8 @@ def main(argv=None):
     print(f"numba threads: {threads}; ~{NEIGHBOURS:.0f} neighbours within {p.visibility_m} m; "
           "rates: in-range ordered pair interactions / s (M = 1e6)")
     print(f"{'N':>6} {'pairs':>9} {'limit':>9} {'lim_simd':>9} {'cell':>9} {'%lim':>5} {'%simd':>6} "
-          f"{'cell_par':>9} {'%lim/core':>9} {'allpairs':>9} {'numpy':>9} {'step ms':>8}")
+          f"{'cell_par':>9} {'%lim/core':>9} {'allpairs':>9} {'numpy':>9} {'step ms':>8} "
+          f"{'step_par':>8}")
     for n in args.sizes:
         print(run_size(n, p, rng, threads, args.numpy_max, args.allpairs_max), flush=True)
 

@@ -50,3 +50,49 @@ def test_line_abreast_is_across_the_path():
     pos, _ = initial_formation(path, 3, Formation.LINE_ABREAST, spacing_m=10.0, offset_m=(0.0, 15.0))
     np.testing.assert_allclose(pos[:, 0], 0.0, atol=1e-12)
     np.testing.assert_allclose(sorted(pos[:, 1]), [5.0, 15.0, 25.0])
+
+
+# ------------------------------------------------------------------ threaded step
+def _threaded_pair(monkeypatch, model, **cfg):
+    """Run the same swarm on the serial and on the threaded kernel (threshold lowered)."""
+    import numba
+
+    import usvswarm.sim.engine as eng
+    from usvswarm.guidance.swarm import SwarmParams
+    from usvswarm.sim.engine import SimConfig, simulate
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one CPU: the threaded kernel cannot differ from the serial one")
+    monkeypatch.setattr(eng, "THREADED_MIN_N", 4)
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [300.0, 80.0], [600.0, 0.0]]))
+    pos, psi = initial_formation(path, 20, "grid", spacing_m=7.0)
+    runs = []
+    for threads in (1, 2):
+        rng = np.random.default_rng(3)
+        config = SimConfig(t_max_s=30.0, record_dt_s=0.5, threads=threads, **cfg)
+        runs.append(simulate(path, None, pos, psi, vehicle=model, current_en=(0.05, -0.1),
+                             swarm=SwarmParams(visibility_m=25.0, use_cell_list=True),
+                             config=config, rng=rng))
+    assert eng._kernel_for(20, 2)[0] is eng._advance_threaded
+    return runs
+
+
+@pytest.mark.parametrize("model", ["otter", "kinematic"])
+def test_threaded_step_equals_serial_bit_for_bit(monkeypatch, model):
+    """No sums cross threads, so thread count never changes a number (noise and a loss too)."""
+    a, b = _threaded_pair(monkeypatch, model, gps_noise_m=0.5, gps_noise_tau_s=10.0,
+                          losses=((3, 12.0),))
+    for field in ("positions", "headings", "speeds", "speed_ref", "heading_ref", "centroid",
+                  "vt_s", "cross_track_m", "active"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert not a.active[-1, 3] and a.active[-1, 2]
+
+
+def test_kernel_choice():
+    import usvswarm.sim.engine as eng
+    from usvswarm.errors import SimulationError
+
+    assert eng._kernel_for(3, 0)[0] is eng._advance
+    assert eng._kernel_for(eng.THREADED_MIN_N * 4, 1)[0] is eng._advance
+    with pytest.raises(SimulationError, match="threads"):
+        eng._kernel_for(10, -1)

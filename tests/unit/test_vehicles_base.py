@@ -58,7 +58,7 @@ def test_params_validation_names_field():
     with pytest.raises(ScenarioError, match="propeller_time_constant_s"):
         OtterParams(propeller_time_constant_s=0.0)
     with pytest.raises(ScenarioError, match="crossflow_strips"):
-        OtterParams(crossflow_strips=0)
+        OtterParams(crossflow_strips=-1)
     with pytest.raises(UsvSwarmError):
         OtterParams(speed_kp_1ps=float("nan"))
 

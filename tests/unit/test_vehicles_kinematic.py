@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -72,3 +73,17 @@ def test_turns_the_short_way(psi0, delta):
         travelled += step
         assert -math.pi <= s[0, 2] < math.pi
     assert abs(travelled - delta) < 1e-3
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-50.0, 50.0))
+def test_wrap_in_range_and_identity_inside(a):
+    """_wrap maps to [-pi, pi), returns in-range angles unchanged and keeps the direction."""
+    from usvswarm.vehicles.kinematic import _wrap
+
+    w = _wrap(a)
+    assert -math.pi <= w < math.pi
+    if -math.pi <= a < math.pi:
+        assert w == a
+    assert math.cos(w) == pytest.approx(math.cos(a), abs=1e-12)
+    assert math.sin(w) == pytest.approx(math.sin(a), abs=1e-12)

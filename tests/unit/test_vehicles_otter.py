@@ -250,3 +250,42 @@ def test_speed_anti_windup():
     h, _, _ = _run(initial_state(OID, [[0.0, 0.0]], [0.0], [0.0]), uref, lambda t: 0.0, 75.0)
     assert abs(h[int(68 / 0.1), 3] - 1.0) < 0.05
     assert abs(h[int(59 / 0.1), 9]) < 0.5  # z_u frozen while saturated
+
+
+# ------------------------------------------------------------------ cross-flow integral
+def _crossflow(v, r, length=2.0, strips=0):
+    from usvswarm.vehicles.dynamic import _crossflow as kernel
+
+    return kernel(v, r, length, strips)
+
+
+def test_crossflow_analytic_pure_sway_and_pure_yaw():
+    """int |w| w dx over [-L/2, L/2]: pure sway gives L |v| v and no yaw moment; pure yaw
+    gives no sway force and int x |r x| r x dx = |r| r L^4 / 32."""
+    y, n = _crossflow(0.3, 0.0)
+    assert y == pytest.approx(2.0 * 0.09, rel=1e-14) and n == 0.0
+    y, n = _crossflow(0.0, -0.5)
+    assert abs(y) < 1e-15
+    assert n == pytest.approx(-0.25 * 16.0 / 32.0, rel=1e-14)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-3.0, 3.0), st.floats(-2.0, 2.0), st.floats(0.5, 5.0))
+def test_crossflow_exact_equals_fine_strips(v, r, length):
+    """The exact integral is the limit of the strip sum (PVS uses 10 strips)."""
+    exact = np.array(_crossflow(v, r, length, 0))
+    fine = np.array(_crossflow(v, r, length, 4000))
+    scale = max(abs(v), abs(r) * length) ** 2 * length * (1.0 + length)
+    assert np.all(np.abs(exact - fine) <= 1e-6 * scale + 1e-15)
+
+
+def test_crossflow_strips_option_reproduces_pvs_sum():
+    """crossflow_strips = 10 is the midpoint sum over 10 strips, as PVS computes it."""
+    v, r, length = 0.4, 0.3, 2.0
+    dx = length / 10
+    xs = -length / 2 + (np.arange(10) + 0.5) * dx
+    w = v + r * xs
+    q = np.abs(w) * w * dx
+    y, n = _crossflow(v, r, length, 10)
+    assert y == pytest.approx(q.sum(), rel=1e-13)
+    assert n == pytest.approx((xs * q).sum(), rel=1e-13)

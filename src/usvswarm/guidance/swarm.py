@@ -47,9 +47,15 @@ Decisions on the pitfalls of ``NOTES.md``:
   sqrt and one divide per candidate (about 9/pi candidates per in-range pair). Symmetric
   evaluation (each pair once, added to both) was measured slower here, because the
   scatter to the second vehicle stops vectorisation, so each vehicle sums its own
-  neighbours: no cross-thread reductions, and the prange kernel (benchmarks only, see
-  :func:`interaction_sum_cell_list_parallel`) equals the serial one bit for bit. Sums are reassociated (fastmath ``reassoc``; no
-  ``nnan``/``ninf``), so all-pairs and cell list agree to rounding (1e-12), not bit for bit.
+  neighbours: no cross-thread reductions, so the threaded step equals the serial one bit
+  for bit. Sums are reassociated (fastmath ``reassoc``; no ``nnan``/``ninf``), so
+  all-pairs and cell list agree to rounding (1e-12), not bit for bit.
+* **Threads**: every per-vehicle loop is a ``numba.prange`` in a kernel marked
+  ``inline="always"``. Called from Python or a serial kernel it is a plain loop; inlined
+  into a ``parallel=True`` entry point (the engine's threaded step,
+  :func:`interaction_sum_cell_list_parallel`) it runs on all numba threads. Only such
+  top-level entry points are ``parallel=True``, which keeps numba's on-disk cache safe
+  (a cached kernel calling a separately compiled ``parallel=True`` kernel can crash).
 """
 
 from __future__ import annotations
@@ -252,7 +258,7 @@ def _span_coincident(i, k, xi, yi, lo, hi, xs, ys, caps, ids, alpha, beta, two_e
     return sx, sy
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def interaction_sum_all_pairs(positions, active, swarm_params, out):
     """Exact O(N^2) S_i = sum_j g(x_i - x_j) of Eqs. (13), (14), (17) into ``out`` (N, 2).
 
@@ -269,7 +275,7 @@ def interaction_sum_all_pairs(positions, active, swarm_params, out):
     xs = np.ascontiguousarray(positions[:, 0])
     ys = np.ascontiguousarray(positions[:, 1])
     ids = np.arange(n)
-    for i in range(n):
+    for i in numba.prange(n):
         sx = 0.0
         sy = 0.0
         if active[i]:
@@ -418,62 +424,12 @@ def _cell_setup(positions, active, swarm_params, out):
     return perm, xs, ys, caps, act, cxs, cys, ncx, ncy, start, sorted_keys, dense
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def interaction_sum_cell_list(positions, active, swarm_params, out):
     """Cell-list S_i of Eqs. (13), (14), (17) into ``out`` (N, 2): O(N K), serial.
 
-    Each vehicle scans the three row ranges of its 3 x 3 bins (contiguous slots).
-    """
-    perm, xs, ys, caps, act, cxs, cys, ncx, ncy, start, sorted_keys, dense = _cell_setup(
-        positions, active, swarm_params, out
-    )
-    alpha = swarm_params[SW_ALPHA]
-    beta = swarm_params[SW_BETA]
-    two_eta = 2.0 * swarm_params[SW_ETA]
-    r2 = swarm_params[SW_VISIBILITY] ** 2
-    eps = swarm_params[SW_EPS]
-    eps2 = eps * eps
-    for k in range(perm.shape[0]):
-        if not act[k]:
-            continue
-        xi = xs[k]
-        yi = ys[k]
-        cx = cxs[k]
-        cy = cys[k]
-        c0 = max(cx - 1, 0)
-        c1 = min(cx + 1, ncx - 1)
-        sx = 0.0
-        sy = 0.0
-        nc = 0
-        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
-            if dense:
-                lo = start[row * ncx + c0]
-                hi = start[row * ncx + c1 + 1]
-            else:
-                lo, hi = _sparse_row_range(row, c0, c1, ncx, sorted_keys)
-            gx, gy, c = _span(k, xi, yi, lo, hi, xs, ys, caps, alpha, beta, two_eta, r2, eps, eps2)
-            sx += gx
-            sy += gy
-            nc += c
-        if nc > 1:  # the vehicle itself counts once: other coincident vehicles present
-            gx, gy = _cell_coincident(k, perm, xs, ys, caps, cxs, cys, ncx, ncy, start, sorted_keys,
-                                      dense, swarm_params)
-            sx += gx
-            sy += gy
-        out[perm[k], 0] = sx
-        out[perm[k], 1] = sy
-
-
-@numba.njit(cache=False, parallel=True)
-def interaction_sum_cell_list_parallel(positions, active, swarm_params, out):
-    """As :func:`interaction_sum_cell_list` with prange over vehicles (benchmarks only).
-
-    Not called by :func:`guidance_step`, and not cached: numba (0.68) can crash when cached
-    kernels call a ``parallel=True`` kernel that another process cached, so the simulation
-    stays serial and one-threaded per process (sweeps parallelise over runs instead).
-
-    Deterministic: each vehicle sums its own neighbours in a fixed order (no cross-thread
-    reductions), so the result equals the serial kernel's bit for bit.
+    Each vehicle scans the three row ranges of its 3 x 3 bins (contiguous slots); the loop
+    over vehicles is a ``prange`` (threads when inlined into a ``parallel=True`` caller).
     """
     perm, xs, ys, caps, act, cxs, cys, ncx, ncy, start, sorted_keys, dense = _cell_setup(
         positions, active, swarm_params, out
@@ -515,7 +471,17 @@ def interaction_sum_cell_list_parallel(positions, active, swarm_params, out):
         out[perm[k], 1] = sy
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
+def interaction_sum_cell_list_parallel(positions, active, swarm_params, out):
+    """:func:`interaction_sum_cell_list` on all numba threads (its ``prange`` over vehicles).
+
+    Deterministic: each vehicle sums its own neighbours in a fixed order (no cross-thread
+    reductions), so the result equals the serial kernel's bit for bit.
+    """
+    interaction_sum_cell_list(positions, active, swarm_params, out)
+
+
+@numba.njit(cache=True, inline="always")
 def interaction_sum_kernel(positions, active, swarm_params, out):
     """S_i into ``out`` with the method of ``swarm_params`` (auto: cell list above N)."""
     n = positions.shape[0]
@@ -528,10 +494,10 @@ def interaction_sum_kernel(positions, active, swarm_params, out):
         interaction_sum_cell_list(positions, active, swarm_params, out)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def saturate_kernel(s, k_sat, out):
     """Eq. (16): out_i = k_sat S_i / (1 + ||S_i||), so ||out_i|| < k_sat."""
-    for i in range(s.shape[0]):
+    for i in numba.prange(s.shape[0]):
         f = k_sat / (1.0 + math.sqrt(s[i, 0] * s[i, 0] + s[i, 1] * s[i, 1]))
         out[i, 0] = f * s[i, 0]
         out[i, 1] = f * s[i, 1]
@@ -582,14 +548,14 @@ def _shore_distances(positions, land_index, resolution_m):
     return d
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def shore_kernel(positions, active, land_index, resolution_m, eta_m, shore_gain, f_out, n_out, on_out):
     """Shore term f_i = shore_gain (5 eta - d)/d (x_i - x_land) for d < 5 eta, else 0.
 
     Also writes the unit outward normal ``n_out`` (zero when inactive) and the flag ``on_out``.
     """
     rng = 5.0 * eta_m
-    for i in range(positions.shape[0]):
+    for i in numba.prange(positions.shape[0]):
         f_out[i, 0] = 0.0
         f_out[i, 1] = 0.0
         n_out[i, 0] = 0.0
@@ -618,7 +584,7 @@ def shore_kernel(positions, active, land_index, resolution_m, eta_m, shore_gain,
 # ----------------------------------------------------------------------------------------
 # the whole-swarm step
 # ----------------------------------------------------------------------------------------
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_x, path_y,
                   path_psi, land_index, resolution_m, current_en, vt_params, swarm_params):
     """One guidance step for the whole swarm (Eqs. 8-18); see ``usvswarm.guidance`` for I/O."""
@@ -667,10 +633,10 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
     shore_kernel(positions, active, land_index, resolution_m, swarm_params[SW_ETA],
                  swarm_params[SW_SHORE_GAIN], f, nrm, shore_active)
     comp = vt_params[VT_COMPENSATE] != 0.0
-    m = current_en.shape[0]
+    stride = 0 if current_en.shape[0] == 1 else 1  # current row: 0 (shared) or i
     vmin = swarm_params[SW_SPEED_MIN]
     vmax = swarm_params[SW_SPEED_MAX]
-    for i in range(n):
+    for i in numba.prange(n):
         if not active[i]:
             continue
         gx = ugx
@@ -683,7 +649,7 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
         vx = gx + us[i, 0] + f[i, 0]
         vy = gy + us[i, 1] + f[i, 1]
         if comp:
-            r = 0 if m == 1 else i
+            r = i * stride
             vx -= current_en[r, 0]
             vy -= current_en[r, 1]
         sp = math.sqrt(vx * vx + vy * vy)

@@ -13,6 +13,11 @@ Each step, for the whole swarm at once (arrays, numba):
 The run stops when the barycentre reaches the path's end (capture radius) or at ``t_max``.
 Any non-finite state raises :class:`~usvswarm.errors.SimulationError` naming the time and
 the vehicle. Randomness (initial jitter, GPS noise) comes only from the ``rng`` passed in.
+
+One body, two compiled entry points: :func:`_advance` (one thread, small swarms) and
+:func:`_advance_threaded` (``parallel=True``: the per-vehicle ``prange`` loops of the
+inlined guidance and vehicle kernels run on all numba threads, from ``THREADED_MIN_N``
+vehicles). Nothing is summed across threads, so both give the same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ from usvswarm.vehicles.base import ground_velocity_into, vehicle_step
 STATUS_RUNNING = 0
 STATUS_ARRIVED = 1
 STATUS_NONFINITE = 2
+#: swarms of this many vehicles or more use the threaded step; below it, starting the
+#: threads costs more than they save (crossover measured at 128-256 Otters on 2 cores)
+THREADED_MIN_N = 256
 
 
 @dataclass(frozen=True)
@@ -45,6 +53,9 @@ class SimConfig:
     gps_noise_tau_s: correlation time of that noise, s: 0 = white (independent every step),
         > 0 = first-order Gauss-Markov (how GNSS errors behave: slow wander, not jitter).
     losses: ((vehicle, t_s), ...): vehicle stops responding at t_s (vehicle loss).
+    threads: numba threads for swarms of ``THREADED_MIN_N`` vehicles or more (0 = numba's
+        current setting, all cores by default; 1 = serial); smaller swarms always run on one
+        thread. The numbers do not depend on it (no cross-thread sums).
     """
 
     dt_s: float = 0.1
@@ -53,6 +64,7 @@ class SimConfig:
     gps_noise_m: float = 0.0
     gps_noise_tau_s: float = 0.0
     losses: tuple = ()
+    threads: int = 0
 
 
 def gps_noise(rng: np.random.Generator, n_steps: int, n: int, sigma_m: float, tau_s: float,
@@ -109,12 +121,17 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
     return pos, np.full(n, psi0)
 
 
-@numba.njit(cache=True)
-def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
-             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
-             r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act,
-             r_shore, r_k, status):
-    """Advance ``n_steps`` fixed steps from step index ``k0``; records every ``record_every``."""
+@numba.njit(cache=True, inline="always")
+def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
+                  land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
+                  rec, status):
+    """Advance ``n_steps`` fixed steps from step index ``k0``; records every ``record_every``.
+
+    Per-vehicle loops are ``prange`` (here and in the inlined guidance and vehicle kernels);
+    sums over vehicles (barycentre) stay serial, so both entry points give identical numbers.
+    ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle].
+    """
+    r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
     n = state.shape[0]
     vel = np.empty((n, 2))
     meas = np.empty((n, 2))
@@ -123,10 +140,9 @@ def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px
     for j in range(n_steps):
         k = k0 + j
         t = k * dt
-        for i in range(n):
-            active[i] = t < loss_t[i]
         ground_velocity_into(state, cur12, vel)
-        for i in range(n):
+        for i in numba.prange(n):
+            active[i] = t < loss_t[i]
             meas[i, 0] = state[i, 0]
             meas[i, 1] = state[i, 1]
             if use_noise:
@@ -187,6 +203,38 @@ def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px
     return n_steps
 
 
+@numba.njit(cache=True)
+def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
+             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status):
+    """:func:`_advance_body` on one thread (the fastest for small swarms)."""
+    return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
+                         ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
+                         record_every, rec, status)
+
+
+@numba.njit(cache=True, parallel=True)
+def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
+                      ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
+                      record_every, rec, status):
+    """:func:`_advance_body` with its per-vehicle loops on all numba threads (large swarms)."""
+    return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
+                         ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
+                         record_every, rec, status)
+
+
+def _kernel_for(n: int, threads: int):
+    """The step kernel for ``n`` vehicles and its thread count: serial, or threaded from
+    ``THREADED_MIN_N`` vehicles on with ``threads`` threads (0 = numba's current setting,
+    ``numba.get_num_threads()``: all cores unless NUMBA_NUM_THREADS or a caller lowered it)."""
+    if threads < 0:
+        raise SimulationError(f"threads must be >= 0, got {threads}")
+    current = numba.get_num_threads()
+    use = current if threads == 0 else min(threads, numba.config.NUMBA_NUM_THREADS)
+    if use <= 1 or n < THREADED_MIN_N:
+        return _advance, current
+    return _advance_threaded, use
+
+
 def simulate(
     path,
     grid,
@@ -241,6 +289,8 @@ def simulate(
     r_act = np.zeros((n_rec, n), np.bool_)
     r_shore = np.zeros((n_rec, n), np.bool_)
     r_k = np.zeros(1, np.int64)
+    rec = (r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore,
+           r_k)
     status = np.zeros(3)
     s_vt = np.zeros(1)
     use_noise = config.gps_noise_m > 0
@@ -251,34 +301,39 @@ def simulate(
     k = 0
     model_id = int(model)
     last_noise = None
-    while k < n_total:
-        m = min(chunk, n_total - k)
-        if use_noise:
-            noise = gps_noise(rng, m, n, config.gps_noise_m, config.gps_noise_tau_s, dt, last_noise)
-            last_noise = noise[-1]
-        else:
-            noise = np.zeros((1, 1, 2))
-        done = _advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py, ppsi,
-                        land_index, res, cur2, cur12, vt.as_array(), swarm.as_array(), model_id,
-                        veh_p, record_every, r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen,
-                        r_s, r_rho, r_nu, r_act, r_shore, r_k, status)
-        k += done
-        if progress is not None:
-            progress(k * dt)
-        if status[0] != STATUS_RUNNING:
-            break
-    if status[0] == STATUS_NONFINITE:
-        raise SimulationError(
-            f"state of vehicle {int(status[2])} became non-finite at t = {status[1]:.2f} s "
-            f"(dt = {dt} s, model {model.name.lower()})"
-        )
-    arrived = status[0] == STATUS_ARRIVED
-    if not arrived:
-        # final sample at t_max (state after the last step)
-        _advance(1, k, dt, state.copy(), s_vt.copy(), loss_t, np.zeros((1, 1, 2)), False,
-                 table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt.as_array(),
-                 swarm.as_array(), model_id, veh_p, 1, r_t, r_pos, r_psi, r_u, r_vel, r_sref,
-                 r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k, np.zeros(3))
+    advance, n_threads = _kernel_for(n, int(config.threads))
+    saved_threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(n_threads)
+        while k < n_total:
+            m = min(chunk, n_total - k)
+            if use_noise:
+                noise = gps_noise(rng, m, n, config.gps_noise_m, config.gps_noise_tau_s, dt,
+                                  last_noise)
+                last_noise = noise[-1]
+            else:
+                noise = np.zeros((1, 1, 2))
+            done = advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py,
+                           ppsi, land_index, res, cur2, cur12, vt.as_array(), swarm.as_array(),
+                           model_id, veh_p, record_every, rec, status)
+            k += done
+            if progress is not None:
+                progress(k * dt)
+            if status[0] != STATUS_RUNNING:
+                break
+        if status[0] == STATUS_NONFINITE:
+            raise SimulationError(
+                f"state of vehicle {int(status[2])} became non-finite at t = {status[1]:.2f} s "
+                f"(dt = {dt} s, model {model.name.lower()})"
+            )
+        arrived = status[0] == STATUS_ARRIVED
+        if not arrived:
+            # final sample at t_max (state after the last step)
+            advance(1, k, dt, state.copy(), s_vt.copy(), loss_t, np.zeros((1, 1, 2)), False,
+                    table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt.as_array(),
+                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3))
+    finally:
+        numba.set_num_threads(saved_threads)
     m = int(r_k[0])
     return SimResult(
         t=r_t[:m].copy(),

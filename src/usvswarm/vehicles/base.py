@@ -154,7 +154,7 @@ def initial_state(model, positions, headings, speeds=0.0, params=None) -> np.nda
     return state
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def vehicle_step_currents(model_id, state, speed_ref, heading_ref, currents_en, dt_s,
                           params_array, active):
     """Advance all N vehicles in place; ``currents_en`` is (N, 2) or (1, 2) east/north m/s.
@@ -169,7 +169,7 @@ def vehicle_step_currents(model_id, state, speed_ref, heading_ref, currents_en, 
         raise ValueError("vehicle_step: unknown vehicle model id")
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def vehicle_step(model_id, state, speed_ref, heading_ref, current_en, dt_s, params_array,
                  active):
     """Advance all N vehicles in place under one current ``current_en`` (2,) east/north m/s.
@@ -183,13 +183,13 @@ def vehicle_step(model_id, state, speed_ref, heading_ref, current_en, dt_s, para
                           active)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def ground_velocity_into(state, currents_en, out):
     """Ground velocity (Eq. 2): out[i] = R(psi_i) [u_i, v_i] + c_i; currents (N, 2) or (1, 2)."""
     n = state.shape[0]
-    per_vehicle = currents_en.shape[0] == n and n > 1
-    for i in range(n):
-        k = i if per_vehicle else 0
+    stride = 1 if (currents_en.shape[0] == n and n > 1) else 0  # current row: i (per vehicle) or 0
+    for i in numba.prange(n):
+        k = i * stride
         c = math.cos(state[i, COL_PSI])
         s = math.sin(state[i, COL_PSI])
         u = state[i, COL_U]

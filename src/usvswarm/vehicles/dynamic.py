@@ -19,7 +19,8 @@ models chapter; PVS otter.py applies the current the same way)::
     M = [[m11, 0, 0], [0, m22, m23], [0, m23, m33]]             (rigid body + added mass)
     C(nu) nu = [-(m22 v + m23 r) r,  m11 u r,  (m22 v + m23 r) u - m11 u v]
     D = diag(d11, d22, d33);  d_nl = quadratic yaw damping (N_rr = 10 N_r, PVS)
-                                     + strip-theory cross-flow drag in sway/yaw (F21 Ch. 6)
+        + strip-theory cross-flow drag in sway/yaw (F21 Ch. 6), integrated exactly over
+          the hull (PVS sums 10 strips; ``crossflow_strips = 10`` reproduces that)
     tau = [T_p + T_s, 0, l (T_s - T_p)],  T_i = k n_i |n_i|,  n_i' = (n_cmd,i - n_i) / T_n
 
 Because the state holds velocities through the water, the current only enters the
@@ -137,7 +138,9 @@ class OtterParams:
     pontoon_block_coefficient: float = 0.4  #: Cb of one pontoon (-), PVS
     #: 2-D cross-flow Cd at B_pont/(2T) = 0.64 (-), Hoerner's curve as tabulated in PVS gnc.py
     crossflow_cd_2d: float = 1.0
-    crossflow_strips: int = 10  #: number of strips in the cross-flow integral (-)
+    #: strips of the cross-flow integral: 0 = exact integral (default), >= 1 = midpoint
+    #: rule over that many strips (PVS uses 10) (-)
+    crossflow_strips: int = 0
     # --- propellers (PVS otter.py, bollard-pull tests) ---
     propeller_y_m: float = 0.395  #: lateral offset of each propeller (m), PVS
     k_pos_Ns2: float = 0.02216 / 2  #: forward thrust coefficient, one propeller (N s^2), PVS
@@ -161,8 +164,8 @@ class OtterParams:
         names = [f.name for f in fields(self) if f.name != "crossflow_strips"]
         _check_positive(self, names)
         strips = self.crossflow_strips
-        if isinstance(strips, bool) or not isinstance(strips, (int, np.integer)) or strips < 1:
-            raise ScenarioError(f"OtterParams.crossflow_strips must be an int >= 1, got {strips!r}")
+        if isinstance(strips, bool) or not isinstance(strips, (int, np.integer)) or strips < 0:
+            raise ScenarioError(f"OtterParams.crossflow_strips must be an int >= 0, got {strips!r}")
 
     # ---- derived quantities (F21 Ch. 3-6; values follow PVS otter.py) ----
     @property
@@ -260,150 +263,201 @@ def _thrust(n, k_pos, k_neg):
 
 
 @numba.njit(cache=True, inline="always")
-def _shaft_speed(t, k_pos, k_neg):
-    """Inverse of ``_thrust``: n = sign(T) sqrt(|T| / k) (rad/s)."""
+def _shaft_speed(t, inv_k_pos, inv_k_neg):
+    """Inverse of ``_thrust``: n = sign(T) sqrt(|T| / k) (rad/s), given 1 / k."""
     if t >= 0.0:
-        return math.sqrt(t / k_pos)
-    return -math.sqrt(-t / k_neg)
+        return math.sqrt(t * inv_k_pos)
+    return -math.sqrt(-t * inv_k_neg)
 
 
-@numba.njit(cache=True)
-def _accelerations(u, v, r, t_port, t_stbd, p):
-    """nu_r' from M nu_r' = tau - C(nu_r) nu_r - D nu_r - d_nl(nu_r) (3-DOF, F21 Ch. 6)."""
+@numba.njit(cache=True, inline="always")
+def _crossflow_piece(a, b, v, r):
+    """(int |w| w dx, int x |w| w dx) over [a, b] where w = v + r x keeps one sign.
+
+    Both integrands are cubic or lower there, so 2-point Gauss-Legendre is exact.
+    """
+    mid = 0.5 * (a + b)
+    half = 0.5 * (b - a)
+    off = half * 0.5773502691896258  # 1 / sqrt(3)
+    x1 = mid - off
+    x2 = mid + off
+    w1 = v + r * x1
+    w2 = v + r * x2
+    q1 = abs(w1) * w1
+    q2 = abs(w2) * w2
+    return half * (q1 + q2), half * (x1 * q1 + x2 * q2)
+
+
+@numba.njit(cache=True, inline="always")
+def _crossflow(v, r, length, n_strips):
+    """Strip-theory cross-flow integrals (F21 Ch. 6) over the hull x in [-L/2, L/2]:
+    (int |v + x r| (v + x r) dx, int x |v + x r| (v + x r) dx).
+
+    ``n_strips`` = 0: exact (split where v + x r changes sign, Gauss-Legendre per piece);
+    ``n_strips`` >= 1: midpoint rule over that many strips, as PVS does (10 strips).
+    """
+    a = -0.5 * length
+    b = 0.5 * length
+    if n_strips == 0:
+        if r != 0.0:
+            x0 = -v / r
+            if a < x0 < b:
+                y1, n1 = _crossflow_piece(a, x0, v, r)
+                y2, n2 = _crossflow_piece(x0, b, v, r)
+                return y1 + y2, n1 + n2
+        return _crossflow_piece(a, b, v, r)
+    dx = length / n_strips
+    yh = 0.0
+    nh = 0.0
+    for j in range(n_strips):
+        xs = a + (j + 0.5) * dx
+        vs = v + xs * r
+        q = abs(vs) * vs * dx
+        yh += q
+        nh += xs * q
+    return yh, nh
+
+
+@numba.njit(cache=True, inline="always")
+def _accelerations(u, v, r, t_port, t_stbd, p, inv_m11, inv_det):
+    """nu_r' from M nu_r' = tau - C(nu_r) nu_r - D nu_r - d_nl(nu_r) (3-DOF, F21 Ch. 6).
+
+    ``inv_m11`` = 1 / m11, ``inv_det`` = 1 / (m22 m33 - m23^2): M is inverted in closed form.
+    """
     m11 = p[P_M11]
     m22 = p[P_M22]
     m23 = p[P_M23]
     m33 = p[P_M33]
-    # cross-flow drag by strip theory (F21 Ch. 6), midpoint rule over the length
-    ns = int(p[P_NSTRIPS])
-    length = p[P_LEN]
-    dx = length / ns
-    yh = 0.0
-    nh = 0.0
-    for j in range(ns):
-        xs = -0.5 * length + (j + 0.5) * dx
-        vs = v + xs * r
-        q = abs(vs) * vs * dx
-        yh -= q
-        nh -= xs * q
-    yh *= p[P_CF]
-    nh *= p[P_CF]
+    yq, nq = _crossflow(v, r, p[P_LEN], int(p[P_NSTRIPS]))
+    yh = -p[P_CF] * yq
+    nh = -p[P_CF] * nq
     lever = p[P_LEVER]
     x_force = t_port + t_stbd - p[P_D11] * u + (m22 * v + m23 * r) * r
     y_force = -p[P_D22] * v - m11 * u * r + yh
     n_force = (lever * (t_stbd - t_port) - p[P_D33] * r - p[P_NRR] * abs(r) * r + nh
                - (m22 * v + m23 * r) * u + m11 * u * v)
-    udot = x_force / m11
-    det = m22 * m33 - m23 * m23
-    vdot = (m33 * y_force - m23 * n_force) / det
-    rdot = (m22 * n_force - m23 * y_force) / det
+    udot = x_force * inv_m11
+    vdot = (m33 * y_force - m23 * n_force) * inv_det
+    rdot = (m22 * n_force - m23 * y_force) * inv_det
     return udot, vdot, rdot
 
 
 @numba.njit(cache=True)
+def _otter_one(state, i, uref, psiref, ce, cn, on, n_sub, h, a_n, p):
+    """Advance vehicle ``i`` (row of ``state``) by ``n_sub`` sub-steps of ``h`` s.
+
+    Divisions by constants are reciprocals computed once here (explicitly, not by fastmath,
+    so the result does not depend on how the kernel is inlined or threaded).
+    """
+    k_pos = p[P_KPOS]
+    k_neg = p[P_KNEG]
+    t_fwd = p[P_T_FWD]
+    t_rev = p[P_T_REV]
+    m11 = p[P_M11]
+    m33 = p[P_M33]
+    inv_m11 = 1.0 / m11
+    inv_det = 1.0 / (p[P_M22] * m33 - p[P_M23] * p[P_M23])
+    inv_k_pos = 1.0 / k_pos
+    inv_k_neg = 1.0 / k_neg
+    inv_2lever = 0.5 / p[P_LEVER]
+    d_half_max = 0.5 * (t_fwd + t_rev)
+    x = state[i, COL_X]
+    y = state[i, COL_Y]
+    psi = state[i, COL_PSI]
+    u = state[i, COL_U]
+    v = state[i, COL_V]
+    r = state[i, COL_R]
+    n_p = state[i, COL_N_PORT]
+    n_s = state[i, COL_N_STBD]
+    z_psi = state[i, COL_Z_PSI]
+    z_u = state[i, COL_Z_U]
+    for _ in range(n_sub):
+        if on:
+            # --- speed PI with steady-state feedforward (X_ff = d11 u_ref) ---
+            e_u = uref - u
+            x_cmd = p[P_D11] * uref + m11 * (p[P_KP_U] * e_u + p[P_KI_U] * z_u)
+            # --- PI auto-heading with yaw-rate loop; error wrapped to [-pi, pi) ---
+            e_psi = _wrap(psiref - psi)
+            rd_raw = p[P_KP_PSI] * e_psi + p[P_KI_PSI] * z_psi
+            rmax = p[P_RMAX]
+            rd = min(max(rd_raw, -rmax), rmax)
+            n_cmd = (m33 * p[P_KR] * (rd - r) + p[P_D33] * rd
+                     + p[P_NRR] * abs(rd) * rd)
+            # --- allocation, yaw priority: T_p = c - d, T_s = c + d ---
+            d = n_cmd * inv_2lever
+            d_sat = min(max(d, -d_half_max), d_half_max)
+            c = 0.5 * x_cmd
+            c_hi = t_fwd - abs(d_sat)
+            c_lo = -t_rev + abs(d_sat)
+            c_sat = min(max(c, c_lo), c_hi)
+            tp_cmd = c_sat - d_sat
+            ts_cmd = c_sat + d_sat
+            # --- anti-windup: conditional integration + limits ---
+            u_sat = (c > c_hi and e_u > 0.0) or (c < c_lo and e_u < 0.0)
+            if abs(e_u) < p[P_ZU_BAND] and not u_sat:
+                z_u = min(max(z_u + h * e_u, -p[P_ZU_MAX]), p[P_ZU_MAX])
+            yaw_sat = (rd_raw > rmax and e_psi > 0.0) or (rd_raw < -rmax and e_psi < 0.0)
+            yaw_sat = yaw_sat or (d != d_sat and d * e_psi > 0.0)
+            if not yaw_sat:
+                z_psi = min(max(z_psi + h * e_psi, -p[P_ZPSI_MAX]), p[P_ZPSI_MAX])
+            np_cmd = _shaft_speed(tp_cmd, inv_k_pos, inv_k_neg)
+            ns_cmd = _shaft_speed(ts_cmd, inv_k_pos, inv_k_neg)
+        else:
+            np_cmd = 0.0
+            ns_cmd = 0.0
+            z_u = 0.0
+            z_psi = 0.0
+        # --- propeller dynamics (exact first-order lag, stays within limits) ---
+        n_p += (np_cmd - n_p) * a_n
+        n_s += (ns_cmd - n_s) * a_n
+        t_p = _thrust(n_p, k_pos, k_neg)
+        t_s = _thrust(n_s, k_pos, k_neg)
+        # --- rigid-body dynamics: midpoint (RK2), thrust held over the sub-step ---
+        du1, dv1, dr1 = _accelerations(u, v, r, t_p, t_s, p, inv_m11, inv_det)
+        um = u + 0.5 * h * du1
+        vm = v + 0.5 * h * dv1
+        rm = r + 0.5 * h * dr1
+        psim = psi + 0.5 * h * r
+        du2, dv2, dr2 = _accelerations(um, vm, rm, t_p, t_s, p, inv_m11, inv_det)
+        cps = math.cos(psim)
+        sps = math.sin(psim)
+        x += h * (um * cps - vm * sps + ce)
+        y += h * (um * sps + vm * cps + cn)
+        psi = _wrap(psi + h * rm)
+        u += h * du2
+        v += h * dv2
+        r += h * dr2
+    state[i, COL_X] = x
+    state[i, COL_Y] = y
+    state[i, COL_PSI] = psi
+    state[i, COL_U] = u
+    state[i, COL_V] = v
+    state[i, COL_R] = r
+    state[i, COL_N_PORT] = n_p
+    state[i, COL_N_STBD] = n_s
+    state[i, COL_Z_PSI] = z_psi
+    state[i, COL_Z_U] = z_u
+
+
+@numba.njit(cache=True, inline="always")
 def otter_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
     """Advance all N Otters by ``dt_s`` in place: autopilots + allocation + 3-DOF dynamics.
 
     ``currents`` is (1, 2) (same for all) or (N, 2) (per vehicle), east/north m/s. The step
     is split into ``ceil(dt_s / max_substep)`` sub-steps; each runs the controllers, the
     exact first-order propeller lag and a midpoint (RK2) step of the rigid-body dynamics.
+    Vehicles are independent: the loop is a ``prange`` (threads when inlined into a
+    ``parallel=True`` caller, a plain loop otherwise).
     """
     n_veh = state.shape[0]
-    per_vehicle = currents.shape[0] == n_veh and n_veh > 1
+    stride = 1 if (currents.shape[0] == n_veh and n_veh > 1) else 0  # current row: i (per vehicle) or 0
     n_sub = max(1, int(math.ceil(dt_s / p[P_HMAX] - 1e-9)))
     h = dt_s / n_sub
-    k_pos = p[P_KPOS]
-    k_neg = p[P_KNEG]
-    t_fwd = p[P_T_FWD]
-    t_rev = p[P_T_REV]
     a_n = -math.expm1(-h / p[P_TN])  # exact discretisation of n' = (n_cmd - n) / T_n
-    m11 = p[P_M11]
-    m33 = p[P_M33]
-    lever = p[P_LEVER]
-    d_half_max = 0.5 * (t_fwd + t_rev)
-    for i in range(n_veh):
-        kc = i if per_vehicle else 0
-        ce = currents[kc, 0]
-        cn = currents[kc, 1]
-        x = state[i, COL_X]
-        y = state[i, COL_Y]
-        psi = state[i, COL_PSI]
-        u = state[i, COL_U]
-        v = state[i, COL_V]
-        r = state[i, COL_R]
-        n_p = state[i, COL_N_PORT]
-        n_s = state[i, 7]
-        z_psi = state[i, COL_Z_PSI]
-        z_u = state[i, COL_Z_U]
-        on = active[i]
-        uref = speed_ref[i]
-        psiref = heading_ref[i]
-        for _ in range(n_sub):
-            if on:
-                # --- speed PI with steady-state feedforward (X_ff = d11 u_ref) ---
-                e_u = uref - u
-                x_cmd = p[P_D11] * uref + m11 * (p[P_KP_U] * e_u + p[P_KI_U] * z_u)
-                # --- PI auto-heading with yaw-rate loop; error wrapped to [-pi, pi) ---
-                e_psi = _wrap(psiref - psi)
-                rd_raw = p[P_KP_PSI] * e_psi + p[P_KI_PSI] * z_psi
-                rmax = p[P_RMAX]
-                rd = min(max(rd_raw, -rmax), rmax)
-                n_cmd = (m33 * p[P_KR] * (rd - r) + p[P_D33] * rd
-                         + p[P_NRR] * abs(rd) * rd)
-                # --- allocation, yaw priority: T_p = c - d, T_s = c + d ---
-                d = n_cmd / (2.0 * lever)
-                d_sat = min(max(d, -d_half_max), d_half_max)
-                c = 0.5 * x_cmd
-                c_hi = t_fwd - abs(d_sat)
-                c_lo = -t_rev + abs(d_sat)
-                c_sat = min(max(c, c_lo), c_hi)
-                tp_cmd = c_sat - d_sat
-                ts_cmd = c_sat + d_sat
-                # --- anti-windup: conditional integration + limits ---
-                u_sat = (c > c_hi and e_u > 0.0) or (c < c_lo and e_u < 0.0)
-                if abs(e_u) < p[P_ZU_BAND] and not u_sat:
-                    z_u = min(max(z_u + h * e_u, -p[P_ZU_MAX]), p[P_ZU_MAX])
-                yaw_sat = (rd_raw > rmax and e_psi > 0.0) or (rd_raw < -rmax and e_psi < 0.0)
-                yaw_sat = yaw_sat or (d != d_sat and d * e_psi > 0.0)
-                if not yaw_sat:
-                    z_psi = min(max(z_psi + h * e_psi, -p[P_ZPSI_MAX]), p[P_ZPSI_MAX])
-                np_cmd = _shaft_speed(tp_cmd, k_pos, k_neg)
-                ns_cmd = _shaft_speed(ts_cmd, k_pos, k_neg)
-            else:
-                np_cmd = 0.0
-                ns_cmd = 0.0
-                z_u = 0.0
-                z_psi = 0.0
-            # --- propeller dynamics (exact first-order lag, stays within limits) ---
-            n_p += (np_cmd - n_p) * a_n
-            n_s += (ns_cmd - n_s) * a_n
-            t_p = _thrust(n_p, k_pos, k_neg)
-            t_s = _thrust(n_s, k_pos, k_neg)
-            # --- rigid-body dynamics: midpoint (RK2), thrust held over the sub-step ---
-            du1, dv1, dr1 = _accelerations(u, v, r, t_p, t_s, p)
-            um = u + 0.5 * h * du1
-            vm = v + 0.5 * h * dv1
-            rm = r + 0.5 * h * dr1
-            psim = psi + 0.5 * h * r
-            du2, dv2, dr2 = _accelerations(um, vm, rm, t_p, t_s, p)
-            cps = math.cos(psim)
-            sps = math.sin(psim)
-            x += h * (um * cps - vm * sps + ce)
-            y += h * (um * sps + vm * cps + cn)
-            psi = _wrap(psi + h * rm)
-            u += h * du2
-            v += h * dv2
-            r += h * dr2
-        state[i, COL_X] = x
-        state[i, COL_Y] = y
-        state[i, COL_PSI] = psi
-        state[i, COL_U] = u
-        state[i, COL_V] = v
-        state[i, COL_R] = r
-        state[i, COL_N_PORT] = n_p
-        state[i, COL_N_STBD] = n_s
-        state[i, COL_Z_PSI] = z_psi
-        state[i, COL_Z_U] = z_u
+    for i in numba.prange(n_veh):
+        kc = i * stride
+        _otter_one(state, i, speed_ref[i], heading_ref[i], currents[kc, 0], currents[kc, 1],
+                   active[i], n_sub, h, a_n, p)
 
 
 def otter_thrust(state: np.ndarray, params: OtterParams | None = None) -> np.ndarray:

@@ -100,18 +100,21 @@ class KinematicParams:
 
 @numba.njit(cache=True, inline="always")
 def _wrap(a):
-    """Wrap an angle (rad) to [-pi, pi)."""
+    """Wrap an angle (rad) to [-pi, pi); angles already in range are returned unchanged
+    (the float modulo is only paid when the angle is out of range)."""
+    if -math.pi <= a < math.pi:
+        return a
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def kinematic_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
     """Advance all N vehicles of the kinematic model by ``dt_s`` in place (Eq. 2-3).
 
     ``currents`` is (1, 2) (same current for all) or (N, 2) (per vehicle), east/north m/s.
     """
     n = state.shape[0]
-    per_vehicle = currents.shape[0] == n and n > 1
+    stride = 1 if (currents.shape[0] == n and n > 1) else 0  # current row: i (per vehicle) or 0
     tau_u = p[KP_TAU_SPEED]
     tau_h = p[KP_TAU_HEADING]
     rmax = p[KP_MAX_YAW_RATE]
@@ -119,8 +122,8 @@ def kinematic_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
     a_u = -math.expm1(-dt_s / tau_u)  # 1 - exp(-dt/tau), exact first-order lag
     a_h = -math.expm1(-dt_s / tau_h)
     dpsi_max = rmax * dt_s
-    for i in range(n):
-        k = i if per_vehicle else 0
+    for i in numba.prange(n):
+        k = i * stride
         ce = currents[k, 0]
         cn = currents[k, 1]
         u = state[i, COL_U]
