@@ -91,6 +91,8 @@ __all__ = [
 
 COL_N_PORT, COL_N_STBD, COL_Z_PSI, COL_Z_U = 6, 7, 8, 9
 OTTER_NX = 10
+#: vehicles advanced together, sub-step by sub-step, so their work interleaves
+OTTER_BLOCK = 32
 
 G_MPS2 = 9.81  # acceleration of gravity (m/s^2), PVS
 KNOT_MPS = 0.5144  # 1 knot in m/s as used by PVS (Umax = 6 * 0.5144)
@@ -342,24 +344,28 @@ def _accelerations(u, v, r, t_port, t_stbd, p, inv_m11, inv_det):
     return udot, vdot, rdot
 
 
-@numba.njit(cache=True)
-def _otter_one(state, i, uref, psiref, ce, cn, on, n_sub, h, a_n, p):
-    """Advance vehicle ``i`` (row of ``state``) by ``n_sub`` sub-steps of ``h`` s.
+@numba.njit(cache=True, inline="always")
+def _reciprocals(p):
+    """Reciprocals of the constant divisors (1/m11, 1/(m22 m33 - m23^2), 1/k_pos, 1/k_neg,
+    1/(2 l)), computed once per step: explicit, not by fastmath, so the numbers do not
+    depend on how the kernel is inlined or threaded."""
+    return (1.0 / p[P_M11], 1.0 / (p[P_M22] * p[P_M33] - p[P_M23] * p[P_M23]),
+            1.0 / p[P_KPOS], 1.0 / p[P_KNEG], 0.5 / p[P_LEVER])
 
-    Divisions by constants are reciprocals computed once here (explicitly, not by fastmath,
-    so the result does not depend on how the kernel is inlined or threaded).
+
+@numba.njit(cache=True, inline="always")
+def _otter_substep(state, i, uref, psiref, ce, cn, on, h, a_n, p, inv):
+    """Advance vehicle ``i`` (row of ``state``) by one sub-step of ``h`` s.
+
+    ``inv`` = (1/m11, 1/det, 1/k_pos, 1/k_neg, 1/(2 l)) from :func:`_reciprocals`.
     """
+    inv_m11, inv_det, inv_k_pos, inv_k_neg, inv_2lever = inv
     k_pos = p[P_KPOS]
     k_neg = p[P_KNEG]
     t_fwd = p[P_T_FWD]
     t_rev = p[P_T_REV]
     m11 = p[P_M11]
     m33 = p[P_M33]
-    inv_m11 = 1.0 / m11
-    inv_det = 1.0 / (p[P_M22] * m33 - p[P_M23] * p[P_M23])
-    inv_k_pos = 1.0 / k_pos
-    inv_k_neg = 1.0 / k_neg
-    inv_2lever = 0.5 / p[P_LEVER]
     d_half_max = 0.5 * (t_fwd + t_rev)
     x = state[i, COL_X]
     y = state[i, COL_Y]
@@ -371,62 +377,61 @@ def _otter_one(state, i, uref, psiref, ce, cn, on, n_sub, h, a_n, p):
     n_s = state[i, COL_N_STBD]
     z_psi = state[i, COL_Z_PSI]
     z_u = state[i, COL_Z_U]
-    for _ in range(n_sub):
-        if on:
-            # --- speed PI with steady-state feedforward (X_ff = d11 u_ref) ---
-            e_u = uref - u
-            x_cmd = p[P_D11] * uref + m11 * (p[P_KP_U] * e_u + p[P_KI_U] * z_u)
-            # --- PI auto-heading with yaw-rate loop; error wrapped to [-pi, pi) ---
-            e_psi = _wrap(psiref - psi)
-            rd_raw = p[P_KP_PSI] * e_psi + p[P_KI_PSI] * z_psi
-            rmax = p[P_RMAX]
-            rd = min(max(rd_raw, -rmax), rmax)
-            n_cmd = (m33 * p[P_KR] * (rd - r) + p[P_D33] * rd
-                     + p[P_NRR] * abs(rd) * rd)
-            # --- allocation, yaw priority: T_p = c - d, T_s = c + d ---
-            d = n_cmd * inv_2lever
-            d_sat = min(max(d, -d_half_max), d_half_max)
-            c = 0.5 * x_cmd
-            c_hi = t_fwd - abs(d_sat)
-            c_lo = -t_rev + abs(d_sat)
-            c_sat = min(max(c, c_lo), c_hi)
-            tp_cmd = c_sat - d_sat
-            ts_cmd = c_sat + d_sat
-            # --- anti-windup: conditional integration + limits ---
-            u_sat = (c > c_hi and e_u > 0.0) or (c < c_lo and e_u < 0.0)
-            if abs(e_u) < p[P_ZU_BAND] and not u_sat:
-                z_u = min(max(z_u + h * e_u, -p[P_ZU_MAX]), p[P_ZU_MAX])
-            yaw_sat = (rd_raw > rmax and e_psi > 0.0) or (rd_raw < -rmax and e_psi < 0.0)
-            yaw_sat = yaw_sat or (d != d_sat and d * e_psi > 0.0)
-            if not yaw_sat:
-                z_psi = min(max(z_psi + h * e_psi, -p[P_ZPSI_MAX]), p[P_ZPSI_MAX])
-            np_cmd = _shaft_speed(tp_cmd, inv_k_pos, inv_k_neg)
-            ns_cmd = _shaft_speed(ts_cmd, inv_k_pos, inv_k_neg)
-        else:
-            np_cmd = 0.0
-            ns_cmd = 0.0
-            z_u = 0.0
-            z_psi = 0.0
-        # --- propeller dynamics (exact first-order lag, stays within limits) ---
-        n_p += (np_cmd - n_p) * a_n
-        n_s += (ns_cmd - n_s) * a_n
-        t_p = _thrust(n_p, k_pos, k_neg)
-        t_s = _thrust(n_s, k_pos, k_neg)
-        # --- rigid-body dynamics: midpoint (RK2), thrust held over the sub-step ---
-        du1, dv1, dr1 = _accelerations(u, v, r, t_p, t_s, p, inv_m11, inv_det)
-        um = u + 0.5 * h * du1
-        vm = v + 0.5 * h * dv1
-        rm = r + 0.5 * h * dr1
-        psim = psi + 0.5 * h * r
-        du2, dv2, dr2 = _accelerations(um, vm, rm, t_p, t_s, p, inv_m11, inv_det)
-        cps = math.cos(psim)
-        sps = math.sin(psim)
-        x += h * (um * cps - vm * sps + ce)
-        y += h * (um * sps + vm * cps + cn)
-        psi = _wrap(psi + h * rm)
-        u += h * du2
-        v += h * dv2
-        r += h * dr2
+    if on:
+        # --- speed PI with steady-state feedforward (X_ff = d11 u_ref) ---
+        e_u = uref - u
+        x_cmd = p[P_D11] * uref + m11 * (p[P_KP_U] * e_u + p[P_KI_U] * z_u)
+        # --- PI auto-heading with yaw-rate loop; error wrapped to [-pi, pi) ---
+        e_psi = _wrap(psiref - psi)
+        rd_raw = p[P_KP_PSI] * e_psi + p[P_KI_PSI] * z_psi
+        rmax = p[P_RMAX]
+        rd = min(max(rd_raw, -rmax), rmax)
+        n_cmd = (m33 * p[P_KR] * (rd - r) + p[P_D33] * rd
+                 + p[P_NRR] * abs(rd) * rd)
+        # --- allocation, yaw priority: T_p = c - d, T_s = c + d ---
+        d = n_cmd * inv_2lever
+        d_sat = min(max(d, -d_half_max), d_half_max)
+        c = 0.5 * x_cmd
+        c_hi = t_fwd - abs(d_sat)
+        c_lo = -t_rev + abs(d_sat)
+        c_sat = min(max(c, c_lo), c_hi)
+        tp_cmd = c_sat - d_sat
+        ts_cmd = c_sat + d_sat
+        # --- anti-windup: conditional integration + limits ---
+        u_sat = (c > c_hi and e_u > 0.0) or (c < c_lo and e_u < 0.0)
+        if abs(e_u) < p[P_ZU_BAND] and not u_sat:
+            z_u = min(max(z_u + h * e_u, -p[P_ZU_MAX]), p[P_ZU_MAX])
+        yaw_sat = (rd_raw > rmax and e_psi > 0.0) or (rd_raw < -rmax and e_psi < 0.0)
+        yaw_sat = yaw_sat or (d != d_sat and d * e_psi > 0.0)
+        if not yaw_sat:
+            z_psi = min(max(z_psi + h * e_psi, -p[P_ZPSI_MAX]), p[P_ZPSI_MAX])
+        np_cmd = _shaft_speed(tp_cmd, inv_k_pos, inv_k_neg)
+        ns_cmd = _shaft_speed(ts_cmd, inv_k_pos, inv_k_neg)
+    else:
+        np_cmd = 0.0
+        ns_cmd = 0.0
+        z_u = 0.0
+        z_psi = 0.0
+    # --- propeller dynamics (exact first-order lag, stays within limits) ---
+    n_p += (np_cmd - n_p) * a_n
+    n_s += (ns_cmd - n_s) * a_n
+    t_p = _thrust(n_p, k_pos, k_neg)
+    t_s = _thrust(n_s, k_pos, k_neg)
+    # --- rigid-body dynamics: midpoint (RK2), thrust held over the sub-step ---
+    du1, dv1, dr1 = _accelerations(u, v, r, t_p, t_s, p, inv_m11, inv_det)
+    um = u + 0.5 * h * du1
+    vm = v + 0.5 * h * dv1
+    rm = r + 0.5 * h * dr1
+    psim = psi + 0.5 * h * r
+    du2, dv2, dr2 = _accelerations(um, vm, rm, t_p, t_s, p, inv_m11, inv_det)
+    cps = math.cos(psim)
+    sps = math.sin(psim)
+    x += h * (um * cps - vm * sps + ce)
+    y += h * (um * sps + vm * cps + cn)
+    psi = _wrap(psi + h * rm)
+    u += h * du2
+    v += h * dv2
+    r += h * dr2
     state[i, COL_X] = x
     state[i, COL_Y] = y
     state[i, COL_PSI] = psi
@@ -454,10 +459,18 @@ def otter_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
     n_sub = max(1, int(math.ceil(dt_s / p[P_HMAX] - 1e-9)))
     h = dt_s / n_sub
     a_n = -math.expm1(-h / p[P_TN])  # exact discretisation of n' = (n_cmd - n) / T_n
-    for i in numba.prange(n_veh):
-        kc = i * stride
-        _otter_one(state, i, speed_ref[i], heading_ref[i], currents[kc, 0], currents[kc, 1],
-                   active[i], n_sub, h, a_n, p)
+    inv = _reciprocals(p)
+    n_blocks = (n_veh + OTTER_BLOCK - 1) // OTTER_BLOCK
+    for b in numba.prange(n_blocks):
+        lo = b * OTTER_BLOCK
+        hi = min(lo + OTTER_BLOCK, n_veh)
+        # sub-steps outside, vehicles inside: the vehicles of a block are independent
+        # dependency chains the CPU overlaps (same operations per vehicle, same numbers)
+        for _ in range(n_sub):
+            for i in range(lo, hi):
+                kc = i * stride
+                _otter_substep(state, i, speed_ref[i], heading_ref[i], currents[kc, 0],
+                               currents[kc, 1], active[i], h, a_n, p, inv)
 
 
 def otter_thrust(state: np.ndarray, params: OtterParams | None = None) -> np.ndarray:
