@@ -112,7 +112,7 @@ def main(argv=None):
 STEPS_A, STEPS_B = 20, 120
 
 
-def step_ms(path, pos, psi, model, sw, threads, repeats=3) -> float:
+def step_ms(path, pos, psi, model, sw, threads, repeats=5) -> float:
     """Wall time of one simulation step (ms), recording every 0.5 s as a scenario does: best
     over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
     cancels the per-run set-up."""

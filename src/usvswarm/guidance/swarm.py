@@ -495,12 +495,18 @@ def interaction_sum_kernel(positions, active, swarm_params, out):
 
 
 @numba.njit(cache=True, inline="always")
+def _saturate(sx, sy, k_sat):
+    """Eq. (16) for one vehicle: k_sat S / (1 + ||S||)."""
+    f = k_sat / (1.0 + math.sqrt(sx * sx + sy * sy))
+    return f * sx, f * sy
+
+
+@numba.njit(cache=True, inline="always")
 def saturate_kernel(s, k_sat, out):
     """Eq. (16): out_i = k_sat S_i / (1 + ||S_i||), so ||out_i|| < k_sat."""
     for i in numba.prange(s.shape[0]):
-        f = k_sat / (1.0 + math.sqrt(s[i, 0] * s[i, 0] + s[i, 1] * s[i, 1]))
-        out[i, 0] = f * s[i, 0]
-        out[i, 1] = f * s[i, 1]
+        out[i, 0], out[i, 1] = _saturate(s[i, 0], s[i, 1], k_sat)
+
 
 
 # ----------------------------------------------------------------------------------------
@@ -554,31 +560,33 @@ def shore_kernel(positions, active, land_index, resolution_m, eta_m, shore_gain,
 
     Also writes the unit outward normal ``n_out`` (zero when inactive) and the flag ``on_out``.
     """
-    rng = 5.0 * eta_m
     for i in numba.prange(positions.shape[0]):
-        f_out[i, 0] = 0.0
-        f_out[i, 1] = 0.0
-        n_out[i, 0] = 0.0
-        n_out[i, 1] = 0.0
-        on_out[i] = False
-        if not active[i]:
-            continue
-        x = positions[i, 0]
-        y = positions[i, 1]
-        d, lx, ly = nearest_land_point(x, y, land_index, resolution_m)
-        if d < rng:
-            if d > 0.0:
-                nx = (x - lx) / d
-                ny = (y - ly) / d
-            else:
-                nx = 1.0
-                ny = 0.0
-            mag = shore_gain * (rng - d)
-            f_out[i, 0] = mag * nx
-            f_out[i, 1] = mag * ny
-            n_out[i, 0] = nx
-            n_out[i, 1] = ny
-            on_out[i] = True
+        fx, fy, nx, ny, on = _shore_one(positions[i, 0], positions[i, 1], active[i], land_index,
+                                        resolution_m, eta_m, shore_gain)
+        f_out[i, 0] = fx
+        f_out[i, 1] = fy
+        n_out[i, 0] = nx
+        n_out[i, 1] = ny
+        on_out[i] = on
+
+
+@numba.njit(cache=True, inline="always")
+def _shore_one(x, y, active, land_index, resolution_m, eta_m, shore_gain):
+    """Shore term of one vehicle: (f_x, f_y, n_x, n_y, on); zeros when inactive or far."""
+    if not active:
+        return 0.0, 0.0, 0.0, 0.0, False
+    rng = 5.0 * eta_m
+    d, lx, ly = nearest_land_point(x, y, land_index, resolution_m)
+    if d >= rng:
+        return 0.0, 0.0, 0.0, 0.0, False
+    if d > 0.0:
+        nx = (x - lx) / d
+        ny = (y - ly) / d
+    else:
+        nx = 1.0
+        ny = 0.0
+    mag = shore_gain * (rng - d)
+    return mag * nx, mag * ny, nx, ny, True
 
 
 # ----------------------------------------------------------------------------------------
@@ -625,13 +633,9 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
     # aggregation, Eqs. (13)-(17), saturated by Eq. (16)
     s = np.empty((n, 2))
     interaction_sum_kernel(positions, active, swarm_params, s)
-    us = np.empty((n, 2))
-    saturate_kernel(s, swarm_params[SW_KSAT], us)
-    # shore term, outside the saturation
-    f = np.empty((n, 2))
-    nrm = np.empty((n, 2))
-    shore_kernel(positions, active, land_index, resolution_m, swarm_params[SW_ETA],
-                 swarm_params[SW_SHORE_GAIN], f, nrm, shore_active)
+    k_sat = swarm_params[SW_KSAT]
+    eta = swarm_params[SW_ETA]
+    shore_gain = swarm_params[SW_SHORE_GAIN]
     comp = vt_params[VT_COMPENSATE] != 0.0
     stride = 0 if current_en.shape[0] == 1 else 1  # current row: 0 (shared) or i
     vmin = swarm_params[SW_SPEED_MIN]
@@ -639,15 +643,20 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
     for i in numba.prange(n):
         if not active[i]:
             continue
+        # saturated aggregation (16); shore term outside the saturation
+        usx, usy = _saturate(s[i, 0], s[i, 1], k_sat)
+        fx, fy, nx, ny, on = _shore_one(positions[i, 0], positions[i, 1], True, land_index,
+                                        resolution_m, eta, shore_gain)
+        shore_active[i] = on
         gx = ugx
         gy = ugy
-        if shore_active[i]:
-            toward = gx * nrm[i, 0] + gy * nrm[i, 1]
+        if on:
+            toward = gx * nx + gy * ny
             if toward < 0.0:  # remove the shoreward component of u^g
-                gx -= toward * nrm[i, 0]
-                gy -= toward * nrm[i, 1]
-        vx = gx + us[i, 0] + f[i, 0]
-        vy = gy + us[i, 1] + f[i, 1]
+                gx -= toward * nx
+                gy -= toward * ny
+        vx = gx + usx + fx
+        vy = gy + usy + fy
         if comp:
             r = i * stride
             vx -= current_en[r, 0]

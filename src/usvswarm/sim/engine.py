@@ -34,7 +34,7 @@ from usvswarm.guidance.swarm import SwarmParams, guidance_step, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.sim.result import SimResult
 from usvswarm.vehicles import VehicleModel, initial_state, params_array
-from usvswarm.vehicles.base import ground_velocity_into, vehicle_step
+from usvswarm.vehicles.base import ground_velocity_one, vehicle_step
 
 STATUS_RUNNING = 0
 STATUS_ARRIVED = 1
@@ -136,12 +136,13 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     vel = np.empty((n, 2))
     meas = np.empty((n, 2))
     active = np.empty(n, np.bool_)
+    bad = np.empty(n, np.bool_)
     length = path_ds * (px.shape[0] - 1)
     for j in range(n_steps):
         k = k0 + j
         t = k * dt
-        ground_velocity_into(state, cur12, vel)
         for i in numba.prange(n):
+            vel[i, 0], vel[i, 1] = ground_velocity_one(state, i, cur2[0], cur2[1])
             active[i] = t < loss_t[i]
             meas[i, 0] = state[i, 0]
             meas[i, 1] = state[i, 1]
@@ -190,12 +191,13 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
         s_new = s_vt[0] + s_dot * dt
         s_vt[0] = min(max(s_new, 0.0), length)
         vehicle_step(model_id, state, sref, href, cur2, dt, veh_p, active)
-        for i in range(n):
+        for i in numba.prange(n):
             ok = True
             for c in range(state.shape[1]):
-                if not math.isfinite(state[i, c]):
-                    ok = False
-            if not ok:
+                ok = ok & math.isfinite(state[i, c])
+            bad[i] = not ok
+        for i in range(n):
+            if bad[i]:
                 status[0] = STATUS_NONFINITE
                 status[1] = t + dt
                 status[2] = i

@@ -190,12 +190,18 @@ def ground_velocity_into(state, currents_en, out):
     stride = 1 if (currents_en.shape[0] == n and n > 1) else 0  # current row: i (per vehicle) or 0
     for i in numba.prange(n):
         k = i * stride
-        c = math.cos(state[i, COL_PSI])
-        s = math.sin(state[i, COL_PSI])
-        u = state[i, COL_U]
-        v = state[i, COL_V]
-        out[i, 0] = u * c - v * s + currents_en[k, 0]
-        out[i, 1] = u * s + v * c + currents_en[k, 1]
+        out[i, 0], out[i, 1] = ground_velocity_one(state, i, currents_en[k, 0],
+                                                   currents_en[k, 1])
+
+
+@numba.njit(cache=True, inline="always")
+def ground_velocity_one(state, i, ce, cn):
+    """Ground velocity (east, north) m/s of vehicle ``i`` under the current (ce, cn), Eq. (2)."""
+    c = math.cos(state[i, COL_PSI])
+    s = math.sin(state[i, COL_PSI])
+    u = state[i, COL_U]
+    v = state[i, COL_V]
+    return u * c - v * s + ce, u * s + v * c + cn
 
 
 def ground_velocity(state, current_en=(0.0, 0.0)) -> np.ndarray:
