@@ -601,11 +601,6 @@ def _iso(start: _dt.datetime, t_s: float) -> str:
 # atomic writing
 
 
-def _atomic_write(path: Path, data: bytes | str) -> Path:
-    """Write ``data`` to ``path`` atomically (:func:`usvswarm.fileio.write_bytes`)."""
-    return write_bytes(path, data)
-
-
 def _xml_bytes(root: ET.Element) -> bytes:
     ET.indent(root, space=" ")
     buf = io.BytesIO()
@@ -660,7 +655,7 @@ def _write_geojson(run, st, opt, out: Path) -> list[Path]:
                 "properties": {"kind": "waypoint", "index": k},
             })
     doc = {"type": "FeatureCollection", "features": feats}
-    return [_atomic_write(out / "tracks.geojson", json.dumps(doc, separators=(",", ":")))]
+    return [write_bytes(out / "tracks.geojson", json.dumps(doc, separators=(",", ":")))]
 
 
 _GPX_NS = "http://www.topografix.com/GPX/1/1"
@@ -697,7 +692,7 @@ def _write_gpx(run, st, opt, out: Path) -> list[Path]:
         for ti, a, b in zip(t, lon, lat):
             p = ET.SubElement(seg, "trkpt", {"lat": _fmt(b, _LL_DEC), "lon": _fmt(a, _LL_DEC)})
             ET.SubElement(p, "time").text = _iso(st.start, ti)
-    return [_atomic_write(out / "tracks.gpx", _xml_bytes(root))]
+    return [write_bytes(out / "tracks.gpx", _xml_bytes(root))]
 
 
 _KML_NS = "http://www.opengis.net/kml/2.2"
@@ -763,7 +758,7 @@ def _write_kml(run, st, opt, out: Path) -> list[Path]:
             ET.SubElement(pm, "styleUrl").text = "#waypoint"
             pt = ET.SubElement(pm, "Point")
             ET.SubElement(pt, "coordinates").text = _kml_coords([a], [b])
-    return [_atomic_write(out / "tracks.kml", _xml_bytes(root))]
+    return [write_bytes(out / "tracks.kml", _xml_bytes(root))]
 
 
 # MAVLink: MAV_FRAME_GLOBAL = 0, MAV_FRAME_GLOBAL_RELATIVE_ALT = 3, MAV_CMD_NAV_WAYPOINT = 16
@@ -789,7 +784,7 @@ def _write_qgc(run, st, opt, out: Path) -> list[Path]:
         lines = ["QGC WPL 110", _wpl_row(0, 1, _MAV_FRAME_GLOBAL, hlat[0], hlon[0])]
         for k, (a, b) in enumerate(zip(rlon, rlat), start=1):
             lines.append(_wpl_row(k, 0, _MAV_FRAME_GLOBAL_RELATIVE_ALT, b, a, st.accept_m))
-        files.append(_atomic_write(out / "missions" / f"vehicle_{vid}.waypoints",
+        files.append(write_bytes(out / "missions" / f"vehicle_{vid}.waypoints",
                                    "\n".join(lines) + "\n"))
     return files
 
@@ -831,14 +826,14 @@ def _write_moos(run, st, opt, out: Path) -> list[Path]:
             "}",
             "",
         ])
-        files.append(_atomic_write(out / "moos" / f"usv_{vid}.bhv", text))
+        files.append(write_bytes(out / "moos" / f"usv_{vid}.bhv", text))
     origin = "\n".join([
         "// usvswarm: MOOS local origin = the map's georeference centre (WGS84)",
         f"LatOrigin  = {lat0!r}",
         f"LongOrigin = {lon0!r}",
         "",
     ])
-    files.append(_atomic_write(out / "moos" / "origin.moos", origin))
+    files.append(write_bytes(out / "moos" / "origin.moos", origin))
     return files
 
 
@@ -869,13 +864,13 @@ def _write_parquet(run, st, opt, out: Path) -> list[Path]:
     })
     buf = pa.BufferOutputStream()
     pq.write_table(table, buf)
-    return [_atomic_write(out / "trajectories.parquet", buf.getvalue().to_pybytes())]
+    return [write_bytes(out / "trajectories.parquet", buf.getvalue().to_pybytes())]
 
 
 def _write_csv(run, st, opt, out: Path) -> list[Path]:
     files = []
     for name, df in (("trajectories_wgs84.csv", run.traj), ("path_wgs84.csv", run.path)):
-        files.append(_atomic_write(out / name, _geo_table(run, df).to_csv(
+        files.append(write_bytes(out / name, _geo_table(run, df).to_csv(
             index=False, float_format="%.10g")))
     return files
 

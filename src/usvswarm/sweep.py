@@ -607,13 +607,12 @@ def sweep_fingerprint(spec: SweepSpec, base, runs: list[SweepRun]) -> dict:
 
 
 def prepare_sweep_dir(out: Path, info: dict, spec: SweepSpec, resume: bool) -> list[dict]:
-    """Create/check the results folder; return the journal rows already there (resume)."""
+    """Check the results folder (created and locked by :func:`_folder_lock`); return the
+    journal rows already there (resume)."""
     from usvswarm.fileio import write_json, write_text
 
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(f"--out {out}: exists and is not a folder")
     existing: list[dict] = []
-    if out.exists() and any(p.name != LOCK_NAME for p in out.iterdir()):
+    if any(p.name != LOCK_NAME for p in out.iterdir()):
         old = out / "sweep.json"
         try:
             same = json.loads(old.read_text("utf-8")).get("fingerprint") == info["fingerprint"]
@@ -630,7 +629,6 @@ def prepare_sweep_dir(out: Path, info: dict, spec: SweepSpec, resume: bool) -> l
                 "the missing runs, or another --out)"
             )
         existing = read_journal(out / "runs.csv")
-    out.mkdir(parents=True, exist_ok=True)
     write_text(out / "sweep.toml", spec.source_text or _dump_spec(spec))
     write_json(out / "sweep.json", info)
     return existing

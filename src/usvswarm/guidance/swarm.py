@@ -426,7 +426,7 @@ def _cell_setup(positions, active, swarm_params, out):
 
 @numba.njit(cache=True, inline="always")
 def interaction_sum_cell_list(positions, active, swarm_params, out):
-    """Cell-list S_i of Eqs. (13), (14), (17) into ``out`` (N, 2): O(N K), serial.
+    """Cell-list S_i of Eqs. (13), (14), (17) into ``out`` (N, 2): O(N K).
 
     Each vehicle scans the three row ranges of its 3 x 3 bins (contiguous slots); the loop
     over vehicles is a ``prange`` (threads when inlined into a ``parallel=True`` caller).
@@ -506,7 +506,6 @@ def saturate_kernel(s, k_sat, out):
     """Eq. (16): out_i = k_sat S_i / (1 + ||S_i||), so ||out_i|| < k_sat."""
     for i in numba.prange(s.shape[0]):
         out[i, 0], out[i, 1] = _saturate(s[i, 0], s[i, 1], k_sat)
-
 
 
 # ----------------------------------------------------------------------------------------

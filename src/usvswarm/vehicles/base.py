@@ -35,6 +35,7 @@ from usvswarm.vehicles.kinematic import (
     COL_Y,
     KIN_NX,
     KinematicParams,
+    current_stride,
     kinematic_step,
 )
 
@@ -187,7 +188,7 @@ def vehicle_step(model_id, state, speed_ref, heading_ref, current_en, dt_s, para
 def ground_velocity_into(state, currents_en, out):
     """Ground velocity (Eq. 2): out[i] = R(psi_i) [u_i, v_i] + c_i; currents (N, 2) or (1, 2)."""
     n = state.shape[0]
-    stride = 1 if (currents_en.shape[0] == n and n > 1) else 0  # current row: i (per vehicle) or 0
+    stride = current_stride(currents_en, n)
     for i in numba.prange(n):
         k = i * stride
         out[i, 0], out[i, 1] = ground_velocity_one(state, i, currents_en[k, 0],

@@ -76,6 +76,7 @@ from usvswarm.vehicles.kinematic import (
     COL_Y,
     _check_positive,
     _wrap,
+    current_stride,
 )
 
 __all__ = [
@@ -455,7 +456,7 @@ def otter_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
     ``parallel=True`` caller, a plain loop otherwise).
     """
     n_veh = state.shape[0]
-    stride = 1 if (currents.shape[0] == n_veh and n_veh > 1) else 0  # current row: i (per vehicle) or 0
+    stride = current_stride(currents, n_veh)
     n_sub = max(1, int(math.ceil(dt_s / p[P_HMAX] - 1e-9)))
     h = dt_s / n_sub
     a_n = -math.expm1(-h / p[P_TN])  # exact discretisation of n' = (n_cmd - n) / T_n

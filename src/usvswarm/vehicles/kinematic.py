@@ -108,13 +108,20 @@ def _wrap(a):
 
 
 @numba.njit(cache=True, inline="always")
+def current_stride(currents, n):
+    """Row step into ``currents`` for vehicle i (row ``i * stride``): 1 for one current per
+    vehicle ((N, 2), N > 1), 0 for one current shared by all ((1, 2))."""
+    return 1 if (currents.shape[0] == n and n > 1) else 0
+
+
+@numba.njit(cache=True, inline="always")
 def kinematic_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
     """Advance all N vehicles of the kinematic model by ``dt_s`` in place (Eq. 2-3).
 
     ``currents`` is (1, 2) (same current for all) or (N, 2) (per vehicle), east/north m/s.
     """
     n = state.shape[0]
-    stride = 1 if (currents.shape[0] == n and n > 1) else 0  # current row: i (per vehicle) or 0
+    stride = current_stride(currents, n)
     tau_u = p[KP_TAU_SPEED]
     tau_h = p[KP_TAU_HEADING]
     rmax = p[KP_MAX_YAW_RATE]
