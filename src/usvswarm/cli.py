@@ -376,6 +376,14 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _check_environment() -> None:
+    """Settings numba reads at import and rejects with a traceback: check them first."""
+    value = os.environ.get("NUMBA_NUM_THREADS")
+    if value is not None and not (value.strip().isdigit() and int(value) > 0):
+        raise CliError(f"environment NUMBA_NUM_THREADS={value!r}: must be a positive integer "
+                       "(the number of threads for large swarms)")
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -384,6 +392,7 @@ def main(argv=None) -> int:
         parser.print_help()
         return 2
     try:
+        _check_environment()
         return int(args.func(args) or 0)
     except UsvSwarmError as exc:
         msg = " ".join(str(exc).split("\n"))

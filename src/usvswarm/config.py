@@ -104,9 +104,8 @@ def from_dict(cls, data: dict, *, where: str = "", prefix: str = ""):
         kwargs[name] = _convert(value, hints[name], prefix + name, where)
     try:
         return cls(**kwargs)
-    except ScenarioError:
-        raise
-    except (TypeError, ValueError) as exc:
+    except (ScenarioError, TypeError, ValueError) as exc:
+        # the dataclass's own check knows the value, not where it came from: add that
         raise ScenarioError(f"{where}{prefix.rstrip('.') or '<root>'}: {exc}") from None
 
 

@@ -1,5 +1,6 @@
 """Bad input: exit code 2 and one line naming what and where; never a traceback."""
 
+import os
 import subprocess
 import sys
 
@@ -7,9 +8,10 @@ import numpy as np
 import pytest
 
 
-def run_cli(*args, cwd=None):
+def run_cli(*args, cwd=None, env=None):
     return subprocess.run([sys.executable, "-m", "usvswarm.cli", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)
+                          text=True, cwd=cwd, timeout=300,
+                          env=None if env is None else {**os.environ, **env})
 
 
 def assert_one_line_error(res, *needles):
@@ -140,3 +142,17 @@ def test_scenario_path_over_land(tmp_path):
 
 def test_negative_seed(tmp_path):
     assert_one_line_error(run_scenario_text(tmp_path, "[sim]\nseed = -3\n"), "sim", "seed")
+
+
+def test_vehicle_parameter_check_names_the_key(tmp_path):
+    """A value the dataclass itself rejects still names file and key path."""
+    res = run_scenario_text(tmp_path, '[vehicle]\nmodel = "otter"\n\n[vehicle.otter]\n'
+                                      "crossflow_strips = -1\n")
+    assert_one_line_error(res, "s.toml", "vehicle.otter", "crossflow_strips", "-1")
+
+
+@pytest.mark.parametrize("value", ["0", "two"])
+def test_bad_numba_thread_count(tmp_path, value):
+    res = run_cli("run", "portsmouth", "--out", str(tmp_path / "o"),
+                  env={"NUMBA_NUM_THREADS": value})
+    assert_one_line_error(res, "NUMBA_NUM_THREADS", value)
