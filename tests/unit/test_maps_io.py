@@ -208,7 +208,7 @@ def test_failed_save_keeps_old_file_and_leaves_no_temp(tmp_path, monkeypatch):
             fh.write(b"half")
         raise OSError("disk full")
 
-    monkeypatch.setattr(mio, "_write_npy", broken)
+    monkeypatch.setattr(mio, "write_npy", broken)
     with pytest.raises(MapError, match="disk full"):
         save_map(g.with_land(~g.land), path)
     assert path.read_bytes() == before

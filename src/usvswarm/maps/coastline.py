@@ -20,6 +20,7 @@ import numpy as np
 
 from usvswarm.errors import MapError
 from usvswarm.maps.grid import GeoReference, GridMap
+from usvswarm.validate import positive
 
 OSM_ATTRIBUTION = "© OpenStreetMap contributors (ODbL)"
 PORTSMOUTH_WKB = "portsmouth_osm.wkb"
@@ -35,13 +36,7 @@ _MAX_POINTS_PER_CALL = 2_000_000  # memory bound of one contains_xy call (cell c
 
 # -- grid definition -----------------------------------------------------------------------
 def _check_resolution(resolution_m) -> float:
-    try:
-        res = float(resolution_m)
-    except (TypeError, ValueError):
-        raise MapError(f"resolution_m must be a number of metres, got {resolution_m!r}") from None
-    if not math.isfinite(res) or res <= 0:
-        raise MapError(f"resolution_m must be a positive number of metres, got {resolution_m!r}")
-    return res
+    return positive("resolution_m", resolution_m, unit="metres", error=MapError)
 
 
 def check_bbox(lon_min, lat_min, lon_max, lat_max) -> tuple[float, float, float, float]:
@@ -94,6 +89,23 @@ def grid_for_bbox(
     check_cells((height, width), res)
     georef = GeoReference(lat0, lon0, width * res / 2.0, height * res / 2.0)
     return georef, (height, width)
+
+
+def grid_for_file(path, bbox, resolution_m) -> tuple[GeoReference, tuple[int, int]]:
+    """:func:`grid_for_bbox` with the map file named in its MapError."""
+    try:
+        return grid_for_bbox(*bbox, resolution_m)
+    except MapError as exc:
+        raise MapError(f"{path}: {exc}") from None
+
+
+def bboxes_intersect(a, b) -> bool:
+    """Whether two (lon_min, lat_min, lon_max, lat_max) boxes overlap (touching counts)."""
+    return a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]
+
+
+def fmt_bbox(b) -> str:
+    return "(" + ", ".join(f"{v:.6f}" for v in b) + ")"
 
 
 def check_cells(shape, resolution_m) -> None:
