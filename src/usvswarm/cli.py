@@ -238,9 +238,15 @@ def cmd_map(args) -> int:
 
     bbox = _bbox(args.bbox)
     res = _positive(args.resolution_m, "--resolution-m")
-    grid = map_from_bbox(*bbox, resolution_m=res)
+    load: dict = {}
+    grid = map_from_bbox(*bbox, resolution_m=res, load_info=load)
     path = save_map(grid, Path(args.out))
     print(f"map: {grid.height} x {grid.width} cells at {res:g} m, land {grid.land.mean():.1%} -> {path}")
+    if load and not load["cached"]:  # say the one-time cost, like the compile note
+        where = (f"cached in {load['cache_path']}, so a map of this area takes about a second "
+                 "next time" if load["cache_path"] else "not cached: the cache folder is not writable")
+        print(f"map: loading the OpenStreetMap land polygons took {load['seconds']:.1f} s ({where})",
+              file=sys.stderr)
     return 0
 
 

@@ -3,7 +3,8 @@
 Source data: OpenStreetMap land polygons (© OpenStreetMap contributors, ODbL), as carried by
 the ``roaring-landmask`` package (``LandmaskProvider.Osm``). The built-in map reads only a
 small extract shipped in ``usvswarm/data`` (written by ``scripts/build_coastline_extract.py``);
-:func:`map_from_bbox` loads the full polygon set (about 10 s and 1 GB) only when asked.
+:func:`map_from_bbox` loads the full polygon set (about 10-20 s and 1 GB) only when asked, and
+keeps the clipped polygons of each bbox in the user's cache (:mod:`usvswarm.maps.landcache`).
 
 Rasterisation rule: a cell is land iff its centre lies strictly inside a land polygon
 (``shapely.contains_xy`` in the map's local transverse Mercator frame).
@@ -244,16 +245,41 @@ def _osm_land_index():
     return parts, shapely.STRtree(parts)
 
 
-def osm_land_polygons(lon_min, lat_min, lon_max, lat_max):
-    """OSM land polygons (lon/lat) clipped to a bbox, from roaring-landmask (slow, lazy)."""
+def osm_land_polygons(lon_min, lat_min, lon_max, lat_max, *, cache: bool = True,
+                      info: dict | None = None):
+    """OSM land polygons (lon/lat) clipped to a bbox, from roaring-landmask (slow, lazy).
+
+    With ``cache`` (default) the clipped polygons are kept in the user's cache folder
+    (:mod:`usvswarm.maps.landcache`): a later call for the same bbox, or one inside a cached
+    bbox, reads them back instead of loading every OSM polygon. ``info`` (a dict), if given,
+    receives ``cached`` (bool), ``seconds`` (wall time of this call) and ``cache_path``.
+    """
+    import time
+
     import shapely
 
+    t0 = time.perf_counter()
     w, s, e, n = check_bbox(lon_min, lat_min, lon_max, lat_max)
+    store = None
+    if cache:
+        from usvswarm.maps.landcache import LandCache
+
+        store = LandCache(f"roaring-landmask {roaring_landmask_version()} osm")
+        hit = store.get((w, s, e, n))
+        if hit is not None:
+            if info is not None:
+                info.update(cached=True, seconds=time.perf_counter() - t0,
+                            cache_path=str(store.root))
+            return hit
     parts, tree = _osm_land_index()
     box = shapely.box(w, s, e, n)
     sel = parts[tree.query(box)]
-    clipped = shapely.clip_by_rect(sel, w, s, e, n)
-    return polygon_parts(clipped)
+    clipped = polygon_parts(shapely.clip_by_rect(sel, w, s, e, n))
+    stored = store.put((w, s, e, n), clipped) if store is not None else None
+    if info is not None:
+        info.update(cached=False, seconds=time.perf_counter() - t0,
+                    cache_path=str(stored.parent) if stored is not None else None)
+    return clipped
 
 
 def roaring_landmask_version() -> str | None:
@@ -275,12 +301,14 @@ def map_from_bbox(
     polygons=None,
     *,
     name: str | None = None,
+    load_info: dict | None = None,
 ) -> GridMap:
     """GridMap of any coastal place from OSM land polygons, in a tmerc centred on the bbox.
 
     ``polygons``: shapely lon/lat land geometries to use instead of loading roaring-landmask
     (e.g. :func:`portsmouth_polygons`, or a test fixture). Raises MapError for a bad bbox or
-    resolution, a bbox above 100 km a side or grids above 25e6 cells.
+    resolution, a bbox above 100 km a side or grids above 25e6 cells. ``load_info``: a dict
+    filled by :func:`osm_land_polygons` (cache hit or not, seconds) when OSM is loaded.
 
     >>> import shapely
     >>> g = map_from_bbox(-1.01, 50.0, -1.0, 50.01, 20.0, polygons=[shapely.box(-2, 49, -1.005, 51)])
@@ -294,7 +322,7 @@ def map_from_bbox(
         margin = 0.01
         polygons = osm_land_polygons(
             max(-180.0, w - margin), max(-89.9, s - margin),
-            min(180.0, e + margin), min(89.9, n + margin),
+            min(180.0, e + margin), min(89.9, n + margin), info=load_info,
         )
         attribution = OSM_ATTRIBUTION
     else:
