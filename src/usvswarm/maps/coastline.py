@@ -63,6 +63,20 @@ def check_bbox(lon_min, lat_min, lon_max, lat_max) -> tuple[float, float, float,
     return vals
 
 
+_WGS84_A_M = 6_378_137.0
+_WGS84_E2 = 6.694379990141316e-3
+
+
+def parallel_arc_m(lat_deg: float, dlon_deg: float) -> float:
+    """Length (m) of an arc of ``dlon_deg`` along the parallel ``lat_deg`` on the WGS84 ellipsoid.
+
+    ``N(phi) cos(phi) dlambda`` with the prime-vertical radius ``N = a / sqrt(1 - e^2 sin^2 phi)``.
+    """
+    phi = math.radians(lat_deg)
+    prime_vertical = _WGS84_A_M / math.sqrt(1.0 - _WGS84_E2 * math.sin(phi) ** 2)
+    return prime_vertical * math.cos(phi) * math.radians(abs(dlon_deg))
+
+
 def grid_for_bbox(
     lon_min, lat_min, lon_max, lat_max, resolution_m
 ) -> tuple[GeoReference, tuple[int, int]]:
@@ -75,6 +89,14 @@ def grid_for_bbox(
     w, s, e, n = check_bbox(lon_min, lat_min, lon_max, lat_max)
     res = _check_resolution(resolution_m)
     lat0, lon0 = 0.5 * (s + n), 0.5 * (w + e)
+    arc_m = parallel_arc_m(lat0, e - w)
+    if arc_m > MAX_EXTENT_M:  # before projecting: tmerc folds wide spans (-180..180 -> 0 km)
+        hint = (" (its longitudes span more than half the globe: a global extent, or data "
+                "crossing the antimeridian, cannot be one local map)" if e - w > 180.0 else "")
+        raise MapError(
+            f"bbox {(w, s, e, n)!r} is {arc_m / 1e3:,.1f} km wide along latitude {lat0:.4f}"
+            f"{hint}; the limit is {MAX_EXTENT_M / 1e3:.0f} km a side: pass a smaller bbox"
+        )
     probe = GeoReference(lat0, lon0, 0.0, 0.0)
     xs, ys = probe.lonlat_to_xy([w, e, lon0, lon0], [lat0, lat0, s, n])
     width_m, height_m = float(xs[1] - xs[0]), float(ys[3] - ys[2])

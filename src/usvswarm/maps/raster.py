@@ -116,11 +116,22 @@ def json_sidecar_target(path: Path) -> Path | None:
 
 # -- readers ---------------------------------------------------------------------------------
 def read_image(path: Path) -> np.ndarray:
+    """Land mask of an image; refused before decoding above ``coastline.MAX_CELLS`` pixels."""
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as img:
-            grey = np.asarray(img.convert("L"))
+        with warnings.catch_warnings():  # the size is checked here, before any decoding
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(path) as img:
+                w, h = img.size
+                if w * h > coastline.MAX_CELLS:
+                    raise MapError(_too_large(path, w, h))
+                grey = np.asarray(img.convert("L"))
+    except MapError:
+        raise
+    except Image.DecompressionBombError as exc:  # over Pillow's own limit: header says so
+        raise MapError(f"{path}: image too large to decode safely ({exc}); the limit is "
+                       f"{coastline.MAX_CELLS:,} cells") from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise MapError(f"{path}: not a readable image ({exc})") from None
     if grey.ndim != 2 or grey.size == 0:
@@ -128,13 +139,25 @@ def read_image(path: Path) -> np.ndarray:
     return grey < LAND_THRESHOLD
 
 
+def _too_large(path, w: int, h: int) -> str:
+    return (f"{path}: image is {w} x {h} = {w * h:,} pixels; the limit is "
+            f"{coastline.MAX_CELLS:,} cells: downsample it (each pixel is one map cell)")
+
+
 def read_npy(path: Path) -> np.ndarray:
     try:
-        arr = np.load(path, allow_pickle=False)
+        arr = np.load(path, allow_pickle=False, mmap_mode="r")  # header first: size check
     except (OSError, ValueError, EOFError) as exc:
         raise MapError(f"{path}: not a readable .npy array ({exc})") from None
     if not isinstance(arr, np.ndarray) or arr.ndim != 2 or arr.size == 0:
         raise MapError(f"{path}: mask must be a non-empty 2-D array, got shape {getattr(arr, 'shape', None)}")
+    if arr.size > coastline.MAX_CELLS:
+        raise MapError(f"{path}: mask is {arr.shape[0]} x {arr.shape[1]} = {arr.size:,} cells; "
+                       f"the limit is {coastline.MAX_CELLS:,}: downsample it")
+    try:
+        arr = np.array(arr)  # into memory (the file may change or go away later)
+    except (OSError, ValueError) as exc:
+        raise MapError(f"{path}: not a readable .npy array ({exc})") from None
     if arr.dtype == bool:
         return arr
     if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
@@ -201,6 +224,11 @@ def load_geotiff(path: Path, resolution_m, bbox) -> GridMap:
                                f"(lon/lat bounds {coastline.fmt_bbox(lonlat)})")
             georef, shape = coastline.grid_for_file(path, bbox, res)
         else:
+            arc_m = coastline.parallel_arc_m(lat0, lonlat[2] - lonlat[0])
+            if arc_m > coastline.MAX_EXTENT_M:  # tmerc folds global/antimeridian extents
+                raise MapError(f"{path}: raster spans longitudes {lonlat[0]:.4f}..{lonlat[2]:.4f}"
+                               f" ({arc_m / 1e3:,.1f} km at latitude {lat0:.4f}); the limit is "
+                               f"{coastline.MAX_EXTENT_M / 1e3:.0f} km: pass a bbox")
             georef, shape = _footprint_grid(path, ds, lon0, lat0, res)
         band = ds.read(1, masked=True)
         src = np.ma.filled(band.astype(np.float32), np.nan)

@@ -4,10 +4,21 @@ Polygons are land; the grid covers ``bbox`` (lon/lat) or the features' bounds. S
 ``LNDARE`` is land; with ``draught_m``, ``DEPARE``/``DRGARE`` areas whose ``DRVAL1``
 (minimum depth, m) is below the draught, or unknown, are not navigable either.
 See :mod:`usvswarm.maps.io`.
+
+Invalid polygons (decision): self-intersecting rings (a bowtie, a figure-eight coast, a hole
+crossing its shell), nested or duplicate shells and holes that cut a polygon apart are
+repaired with GEOS ``make_valid(method="structure")``: the land is the union of the shells
+minus the union of the holes, split at the crossings; that is the area the rings enclose,
+nothing is invented. Other defects (a ring that is not closed or has fewer than 4 positions,
+a hole outside its shell, nested holes, bad coordinates) have no single sound reading: the
+file is refused with one line naming the layer, the feature (FID) and the defect.
+A layer whose longitudes span -180..180 (global data, or features crossing the antimeridian)
+is refused by the grid's width check unless a ``bbox`` selects a local area.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -62,12 +73,15 @@ def _read_layer(path: Path, layer: str, columns=(), bbox=None):
             layer_bounds = _bounds_to_lonlat(tb, crs, path)
             filt = _bounds_from_lonlat(bbox, crs, path)
     try:
-        meta, _, wkb, fields = read(path, layer=layer, columns=list(columns), bbox=filt)
+        with warnings.catch_warnings():  # GDAL's notes on stderr would break the one-line rule
+            warnings.simplefilter("ignore")
+            meta, fids, wkb, fields = read(path, layer=layer, columns=list(columns), bbox=filt,
+                                           return_fids=True)
     except Exception as exc:
         raise MapError(f"{path}: cannot read layer {layer!r} ({exc})") from None
     if wkb is None:
         raise MapError(f"{path}: layer {layer!r} has no geometry")
-    geoms = shapely.from_wkb(wkb, on_invalid="ignore")
+    geoms = _checked_geometries(path, layer, wkb, fids)
     values = {name: np.asarray(col) for name, col in zip(meta["fields"], fields)}
     keep = ~(shapely.is_missing(geoms) | shapely.is_empty(geoms))
     geoms = geoms[keep]
@@ -78,6 +92,53 @@ def _read_layer(path: Path, layer: str, columns=(), bbox=None):
     if layer_bounds is None and geoms.size:
         layer_bounds = tuple(float(v) for v in shapely.total_bounds(geoms))
     return geoms, values, layer_bounds
+
+
+# GEOS validity reasons a repair reads one way only (the rings' enclosed area); see module doc
+_REPAIRABLE = ("Self-intersection", "Ring Self-intersection", "Nested shells", "Duplicate Rings",
+               "Interior is disconnected")
+
+
+def _checked_geometries(path: Path, layer: str, wkb, fids):
+    """Shapely geometries of a layer: unreadable ones refused, repairable polygons repaired."""
+    import shapely
+
+    geoms = shapely.from_wkb(wkb, on_invalid="ignore")
+    given = np.array([b is not None for b in wkb], dtype=bool)
+    broken = np.flatnonzero(given & shapely.is_missing(geoms))
+    if broken.size:
+        i = int(broken[0])
+        try:
+            shapely.from_wkb(wkb[i], on_invalid="raise")
+            reason = "unreadable geometry"
+        except Exception as exc:  # GEOSException: the reason, e.g. ring not closed
+            reason = str(exc).split(": ", 1)[-1].strip().rstrip(".")
+        _refuse(path, layer, fids, i, reason, broken.size)
+    polygonal = np.isin(shapely.get_type_id(geoms), (3, 6)) & ~shapely.is_empty(geoms)
+    bad = np.flatnonzero(polygonal & ~shapely.is_valid(geoms))
+    if bad.size == 0:
+        return geoms
+    reasons = shapely.is_valid_reason(geoms[bad])
+    for i, reason in zip(bad.tolist(), reasons.tolist()):
+        if not str(reason).startswith(_REPAIRABLE):
+            _refuse(path, layer, fids, i, reason, bad.size)
+    fixed = shapely.make_valid(geoms[bad], method="structure", keep_collapsed=False)
+    for i, g, reason in zip(bad.tolist(), fixed.tolist(), reasons.tolist()):
+        if shapely.area(g) <= 0.0:
+            _refuse(path, layer, fids, i, f"{reason}; no area is left after repair", bad.size)
+    geoms = geoms.copy()
+    geoms[bad] = fixed
+    return geoms
+
+
+def _refuse(path, layer, fids, i, reason, count):
+    import re
+
+    fid = fids[i] if fids is not None and len(fids) > i else i
+    reason = re.sub(r"\[(\S+) (\S+)\]$", r" near (\1, \2)", str(reason))
+    more = f" ({count} invalid features in all)" if count > 1 else ""
+    raise MapError(f"{path}: layer {layer!r}, feature {fid}: invalid polygon ({reason}); "
+                   f"fix or remove it{more}")
 
 
 def _transformer(src, dst, path):
@@ -193,8 +254,35 @@ def load_vector(path, res, bbox, draught_m, layer, is_s57) -> GridMap:
         raise MapError(f"{path}: bbox {coastline.fmt_bbox(bbox)} does not intersect the data "
                        f"(lon/lat bounds {coastline.fmt_bbox(data_bounds)})")
     georef, shape = coastline.grid_for_file(path, bbox, res)
-    mask = coastline.rasterize_lonlat_polygons(land, georef, shape, res)
+    near = coastline.grid_lonlat_bounds(georef, shape, res)
+    mask = coastline.rasterize_lonlat_polygons(_clip_far(land, near), georef, shape, res)
     return GridMap(mask, res, georef, name=path.stem, attribution="")
+
+
+FAR_DEG = 30.0  # polygons reaching this far (lon) beyond the grid are cut in lon/lat first
+
+
+def _clip_far(polys, bbox):
+    """Cut polygons reaching ``FAR_DEG`` beyond the grid's lon/lat ``bbox`` to that bbox + 10 %.
+
+    The local tmerc folds points near the antipodal meridian (a ring along -180..180 would
+    project to nonsense), so such polygons are clipped before projection; the cut edges lie
+    just outside the grid, where chords and parallels differ by far less than a cell.
+    Polygons that stay near the map are left exactly as they are.
+    """
+    import shapely
+
+    if polys.size == 0:
+        return polys
+    b = shapely.bounds(polys)
+    far = (b[:, 0] < bbox[0] - FAR_DEG) | (b[:, 2] > bbox[2] + FAR_DEG)
+    if not far.any():
+        return polys
+    w, s, e, n = bbox
+    mx, my = 0.1 * (e - w) + 1e-6, 0.1 * (n - s) + 1e-6
+    cut = shapely.clip_by_rect(polys[far], max(-180.0, w - mx), max(-90.0, s - my),
+                               min(180.0, e + mx), min(90.0, n + my))
+    return np.concatenate([polys[~far], coastline.polygon_parts(cut)])
 
 
 def _as_float(values) -> np.ndarray:
