@@ -20,8 +20,13 @@ FLOAT_FORMAT = "%.10g"
 _PLAIN = re.compile(r"[^,\"\r\n]*\Z")  # CSV fields that need no quoting
 
 
-def geo_table(run, df):
-    """``df`` plus ``lat_deg``/``lon_deg`` (NaN where x/y are not finite); as is without georef."""
+def geo_table(run, name: str):
+    """Table ``name`` (``"traj"`` or ``"path"``) plus ``lat_deg``/``lon_deg`` (NaN where x/y
+    are not finite); as is without georef. Built once per run (CSV and Parquet share it)."""
+    return run.memo(("geo_table", name), lambda: _geo_table(run, getattr(run, name)))
+
+
+def _geo_table(run, df):
     df = df.copy()
     if run.georef is not None:
         xy = df[["x_m", "y_m"]].to_numpy(float)
@@ -69,7 +74,7 @@ def write_parquet(run, st, opt, out: Path) -> list[Path]:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pandas(geo_table(run, run.traj), preserve_index=False)
+    table = pa.Table.from_pandas(geo_table(run, "traj"), preserve_index=False)
     table = table.replace_schema_metadata({
         **(table.schema.metadata or {}),
         b"usvswarm.georef": json.dumps(run.plan["map"]["georef"]).encode(),
@@ -82,6 +87,6 @@ def write_parquet(run, st, opt, out: Path) -> list[Path]:
 
 def write_csv(run, st, opt, out: Path) -> list[Path]:
     files = []
-    for name, df in (("trajectories_wgs84.csv", run.traj), ("path_wgs84.csv", run.path)):
-        files.append(write_bytes(out / name, csv_text(geo_table(run, df))))
+    for name, table in (("trajectories_wgs84.csv", "traj"), ("path_wgs84.csv", "path")):
+        files.append(write_bytes(out / name, csv_text(geo_table(run, table))))
     return files

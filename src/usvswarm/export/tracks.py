@@ -34,6 +34,11 @@ def _rounded(lon: np.ndarray, lat: np.ndarray) -> list[list[float]]:
     return [[round(a, LL_DEC), round(b, LL_DEC)] for a, b in zip(lon.tolist(), lat.tolist())]
 
 
+def _track_lonlat(run, track):
+    """lon, lat of a track's samples (once per run: GeoJSON, GPX and KML share them)."""
+    return run.memo(("lonlat", track.kind, track.ident), lambda: lonlat(run.georef, track.xy))
+
+
 def _path_lonlat(run, opt):
     s, pxy, _ = run.path_arrays
     lon, lat = lonlat(run.georef, pxy[subsample_idx(s, opt.path_spacing_m)])
@@ -41,8 +46,8 @@ def _path_lonlat(run, opt):
 
 
 # -- GeoJSON -------------------------------------------------------------------------------
-def _track_feature(track, g, start) -> dict:
-    lon, lat = lonlat(g, track.xy)
+def _track_feature(run, track, start) -> dict:
+    lon, lat = _track_lonlat(run, track)
     coords = _rounded(lon, lat)
     geom = ({"type": "LineString", "coordinates": coords} if len(coords) >= 2
             else {"type": "Point", "coordinates": coords[0]})
@@ -59,8 +64,8 @@ def _track_feature(track, g, start) -> dict:
 
 def write_geojson(run, st, opt, out: Path) -> list[Path]:
     g = run.georef
-    feats = [_track_feature(tr, g, st.start) for tr in run.vehicle_tracks.values()]
-    feats += [_track_feature(tr, g, st.start) for tr in run.ship_tracks]
+    feats = [_track_feature(run, tr, st.start) for tr in run.vehicle_tracks.values()]
+    feats += [_track_feature(run, tr, st.start) for tr in run.ship_tracks]
     s, lon, lat = _path_lonlat(run, opt)
     feats.append({
         "type": "Feature",
@@ -97,7 +102,7 @@ def _gpx_points(tag: str, lon, lat, times=None) -> X.Many:
     return X.Many(render)
 
 
-def _gpx_track(root: X.El, track, g, start) -> None:
+def _gpx_track(root: X.El, run, track, start) -> None:
     trk = root.add("trk")
     trk.add("name", text=track.name)
     if track.kind == "vehicle":
@@ -105,7 +110,7 @@ def _gpx_track(root: X.El, track, g, start) -> None:
     else:
         trk.add("type", text="ship")
     seg = trk.add("trkseg")
-    lon, lat = lonlat(g, track.xy)
+    lon, lat = _track_lonlat(run, track)
     seg.children.append(_gpx_points("trkpt", lon, lat, iso_times(start, track.t)))
 
 
@@ -128,9 +133,9 @@ def write_gpx(run, st, opt, out: Path) -> list[Path]:
     _, lon, lat = _path_lonlat(run, opt)
     rte.children.append(_gpx_points("rtept", lon, lat))
     for track in run.vehicle_tracks.values():
-        _gpx_track(root, track, g, st.start)
+        _gpx_track(root, run, track, st.start)
     for track in run.ship_tracks:
-        _gpx_track(root, track, g, st.start)
+        _gpx_track(root, run, track, st.start)
     return [write_bytes(out / "tracks.gpx", X.to_bytes(root))]
 
 
@@ -167,11 +172,11 @@ def _kml_line(parent: X.El, name, sid, lon, lat, desc=None) -> None:
     ls.add("coordinates", text=kml_coords(lon, lat))
 
 
-def _kml_tracks(doc: X.El, folder_name: str, tracks, g, start, style_of) -> None:
+def _kml_tracks(doc: X.El, folder_name: str, tracks, run, start, style_of) -> None:
     folder = doc.add("Folder")
     folder.add("name", text=folder_name)
     for track in tracks:
-        lon, lat = lonlat(g, track.xy)
+        lon, lat = _track_lonlat(run, track)
         if len(lon) == 1:
             lon, lat = np.repeat(lon, 2), np.repeat(lat, 2)
         _kml_line(folder, track.name, style_of(track), lon, lat,
@@ -193,9 +198,9 @@ def write_kml(run, st, opt, out: Path) -> list[Path]:
         _kml_style(doc, "ship", KML_SHIP_COLOUR, 3)
     s, lon, lat = _path_lonlat(run, opt)
     _kml_line(doc, "reference path", "reference_path", lon, lat, f"length {s[-1] - s[0]:.1f} m")
-    _kml_tracks(doc, "vehicles", vehicles.values(), g, st.start, lambda tr: f"vehicle_{tr.ident}")
+    _kml_tracks(doc, "vehicles", vehicles.values(), run, st.start, lambda tr: f"vehicle_{tr.ident}")
     if ships:
-        _kml_tracks(doc, "ships", ships, g, st.start, lambda tr: "ship")
+        _kml_tracks(doc, "ships", ships, run, st.start, lambda tr: "ship")
     if run.waypoints is not None:
         wf = doc.add("Folder")
         wf.add("name", text="waypoints")
