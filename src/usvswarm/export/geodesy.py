@@ -8,6 +8,7 @@ coordinates in the origin's zone (see the :mod:`usvswarm.export` docstring).
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 
 import numpy as np
 
@@ -29,7 +30,9 @@ def utm_zone(lat_deg: float, lon_deg: float) -> int:
     return min(zone, 60)
 
 
+@functools.lru_cache(maxsize=8)
 def _utm_transformer(lat0_deg: float, lon0_deg: float):
+    """PROJ transformer WGS84 -> UTM of the origin's zone (built once per origin: ~40 ms)."""
     from pyproj import Transformer
 
     south = " +south" if lat0_deg < 0 else ""
