@@ -3,7 +3,8 @@
 Source data: OpenStreetMap land polygons (© OpenStreetMap contributors, ODbL), as carried by
 the ``roaring-landmask`` package (``LandmaskProvider.Osm``). The built-in map reads only a
 small extract shipped in ``usvswarm/data`` (written by ``scripts/build_coastline_extract.py``);
-:func:`map_from_bbox` loads the full polygon set (about 10 s and 1 GB) only when asked.
+:func:`map_from_bbox` loads the full polygon set (about 10-20 s and 1 GB) only when asked, and
+keeps the clipped polygons of each bbox in the user's cache (:mod:`usvswarm.maps.landcache`).
 
 Rasterisation rule: a cell is land iff its centre lies strictly inside a land polygon
 (``shapely.contains_xy`` in the map's local transverse Mercator frame).
@@ -20,6 +21,7 @@ import numpy as np
 
 from usvswarm.errors import MapError
 from usvswarm.maps.grid import GeoReference, GridMap
+from usvswarm.validate import positive
 
 OSM_ATTRIBUTION = "© OpenStreetMap contributors (ODbL)"
 PORTSMOUTH_WKB = "portsmouth_osm.wkb"
@@ -35,13 +37,7 @@ _MAX_POINTS_PER_CALL = 2_000_000  # memory bound of one contains_xy call (cell c
 
 # -- grid definition -----------------------------------------------------------------------
 def _check_resolution(resolution_m) -> float:
-    try:
-        res = float(resolution_m)
-    except (TypeError, ValueError):
-        raise MapError(f"resolution_m must be a number of metres, got {resolution_m!r}") from None
-    if not math.isfinite(res) or res <= 0:
-        raise MapError(f"resolution_m must be a positive number of metres, got {resolution_m!r}")
-    return res
+    return positive("resolution_m", resolution_m, unit="metres", error=MapError)
 
 
 def check_bbox(lon_min, lat_min, lon_max, lat_max) -> tuple[float, float, float, float]:
@@ -67,6 +63,20 @@ def check_bbox(lon_min, lat_min, lon_max, lat_max) -> tuple[float, float, float,
     return vals
 
 
+_WGS84_A_M = 6_378_137.0
+_WGS84_E2 = 6.694379990141316e-3
+
+
+def parallel_arc_m(lat_deg: float, dlon_deg: float) -> float:
+    """Length (m) of an arc of ``dlon_deg`` along the parallel ``lat_deg`` on the WGS84 ellipsoid.
+
+    ``N(phi) cos(phi) dlambda`` with the prime-vertical radius ``N = a / sqrt(1 - e^2 sin^2 phi)``.
+    """
+    phi = math.radians(lat_deg)
+    prime_vertical = _WGS84_A_M / math.sqrt(1.0 - _WGS84_E2 * math.sin(phi) ** 2)
+    return prime_vertical * math.cos(phi) * math.radians(abs(dlon_deg))
+
+
 def grid_for_bbox(
     lon_min, lat_min, lon_max, lat_max, resolution_m
 ) -> tuple[GeoReference, tuple[int, int]]:
@@ -79,6 +89,14 @@ def grid_for_bbox(
     w, s, e, n = check_bbox(lon_min, lat_min, lon_max, lat_max)
     res = _check_resolution(resolution_m)
     lat0, lon0 = 0.5 * (s + n), 0.5 * (w + e)
+    arc_m = parallel_arc_m(lat0, e - w)
+    if arc_m > MAX_EXTENT_M:  # before projecting: tmerc folds wide spans (-180..180 -> 0 km)
+        hint = (" (its longitudes span more than half the globe: a global extent, or data "
+                "crossing the antimeridian, cannot be one local map)" if e - w > 180.0 else "")
+        raise MapError(
+            f"bbox {(w, s, e, n)!r} is {arc_m / 1e3:,.1f} km wide along latitude {lat0:.4f}"
+            f"{hint}; the limit is {MAX_EXTENT_M / 1e3:.0f} km a side: pass a smaller bbox"
+        )
     probe = GeoReference(lat0, lon0, 0.0, 0.0)
     xs, ys = probe.lonlat_to_xy([w, e, lon0, lon0], [lat0, lat0, s, n])
     width_m, height_m = float(xs[1] - xs[0]), float(ys[3] - ys[2])
@@ -94,6 +112,23 @@ def grid_for_bbox(
     check_cells((height, width), res)
     georef = GeoReference(lat0, lon0, width * res / 2.0, height * res / 2.0)
     return georef, (height, width)
+
+
+def grid_for_file(path, bbox, resolution_m) -> tuple[GeoReference, tuple[int, int]]:
+    """:func:`grid_for_bbox` with the map file named in its MapError."""
+    try:
+        return grid_for_bbox(*bbox, resolution_m)
+    except MapError as exc:
+        raise MapError(f"{path}: {exc}") from None
+
+
+def bboxes_intersect(a, b) -> bool:
+    """Whether two (lon_min, lat_min, lon_max, lat_max) boxes overlap (touching counts)."""
+    return a[0] <= b[2] and b[0] <= a[2] and a[1] <= b[3] and b[1] <= a[3]
+
+
+def fmt_bbox(b) -> str:
+    return "(" + ", ".join(f"{v:.6f}" for v in b) + ")"
 
 
 def check_cells(shape, resolution_m) -> None:
@@ -232,16 +267,41 @@ def _osm_land_index():
     return parts, shapely.STRtree(parts)
 
 
-def osm_land_polygons(lon_min, lat_min, lon_max, lat_max):
-    """OSM land polygons (lon/lat) clipped to a bbox, from roaring-landmask (slow, lazy)."""
+def osm_land_polygons(lon_min, lat_min, lon_max, lat_max, *, cache: bool = True,
+                      info: dict | None = None):
+    """OSM land polygons (lon/lat) clipped to a bbox, from roaring-landmask (slow, lazy).
+
+    With ``cache`` (default) the clipped polygons are kept in the user's cache folder
+    (:mod:`usvswarm.maps.landcache`): a later call for the same bbox, or one inside a cached
+    bbox, reads them back instead of loading every OSM polygon. ``info`` (a dict), if given,
+    receives ``cached`` (bool), ``seconds`` (wall time of this call) and ``cache_path``.
+    """
+    import time
+
     import shapely
 
+    t0 = time.perf_counter()
     w, s, e, n = check_bbox(lon_min, lat_min, lon_max, lat_max)
+    store = None
+    if cache:
+        from usvswarm.maps.landcache import LandCache
+
+        store = LandCache(f"roaring-landmask {roaring_landmask_version()} osm")
+        hit = store.get((w, s, e, n))
+        if hit is not None:
+            if info is not None:
+                info.update(cached=True, seconds=time.perf_counter() - t0,
+                            cache_path=str(store.root))
+            return hit
     parts, tree = _osm_land_index()
     box = shapely.box(w, s, e, n)
     sel = parts[tree.query(box)]
-    clipped = shapely.clip_by_rect(sel, w, s, e, n)
-    return polygon_parts(clipped)
+    clipped = polygon_parts(shapely.clip_by_rect(sel, w, s, e, n))
+    stored = store.put((w, s, e, n), clipped) if store is not None else None
+    if info is not None:
+        info.update(cached=False, seconds=time.perf_counter() - t0,
+                    cache_path=str(stored.parent) if stored is not None else None)
+    return clipped
 
 
 def roaring_landmask_version() -> str | None:
@@ -263,12 +323,14 @@ def map_from_bbox(
     polygons=None,
     *,
     name: str | None = None,
+    load_info: dict | None = None,
 ) -> GridMap:
     """GridMap of any coastal place from OSM land polygons, in a tmerc centred on the bbox.
 
     ``polygons``: shapely lon/lat land geometries to use instead of loading roaring-landmask
     (e.g. :func:`portsmouth_polygons`, or a test fixture). Raises MapError for a bad bbox or
-    resolution, a bbox above 100 km a side or grids above 25e6 cells.
+    resolution, a bbox above 100 km a side or grids above 25e6 cells. ``load_info``: a dict
+    filled by :func:`osm_land_polygons` (cache hit or not, seconds) when OSM is loaded.
 
     >>> import shapely
     >>> g = map_from_bbox(-1.01, 50.0, -1.0, 50.01, 20.0, polygons=[shapely.box(-2, 49, -1.005, 51)])
@@ -282,7 +344,7 @@ def map_from_bbox(
         margin = 0.01
         polygons = osm_land_polygons(
             max(-180.0, w - margin), max(-89.9, s - margin),
-            min(180.0, e + margin), min(89.9, n + margin),
+            min(180.0, e + margin), min(89.9, n + margin), info=load_info,
         )
         attribution = OSM_ATTRIBUTION
     else:
