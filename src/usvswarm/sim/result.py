@@ -60,6 +60,17 @@ class SimResult:
     def duration_s(self) -> float:
         return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
 
+    def while_active(self, values) -> np.ndarray:
+        """Float copy of a (T, N, ...) array with NaN where the vehicle no longer responds.
+
+        The rule for control quantities (references, tracking errors): they exist only
+        while a vehicle responds. Physical ones (positions) count lost vehicles too; see
+        :mod:`usvswarm.metrics.series`.
+        """
+        out = np.array(values, float)
+        out[~np.asarray(self.active, bool)] = np.nan
+        return out
+
     def to_frame(self):
         """Long-format pandas DataFrame, one row per (t, vehicle): the trajectories.csv columns."""
         import pandas as pd
@@ -83,7 +94,11 @@ class SimResult:
         )
 
     def plot(self, grid=None, path=None, ax=None):
-        """Tracks over the map with formations (delegates to :mod:`usvswarm.viz`)."""
-        from usvswarm.viz.figures import plot_tracks
+        """Tracks over the map with formations (delegates to :mod:`usvswarm.viz`).
+
+        Draws only what the result carries (positions, barycentre); :mod:`usvswarm.viz`
+        never imports :mod:`usvswarm.metrics`, which reads results: no import cycle.
+        """
+        from usvswarm.viz.tracks import plot_tracks
 
         return plot_tracks(self, grid=grid, path=path, ax=ax)
