@@ -352,10 +352,15 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
     )
     files["metrics.json"] = write_json(out / "metrics.json", metrics)
     if sc.outputs.figures or sc.outputs.report:
-        from usvswarm.viz.figures import make_run_figures
+        from usvswarm.metrics import separation_series, shore_distance_series
+        from usvswarm.viz.run_figures import figure_samples, make_run_figures
 
+        samples = figure_samples(result.n_vehicles)
         figs = make_run_figures(result, plan.grid, plan.path, metrics, out,
-                                eta_m=sc.swarm.eta_m, collision_m=sc.outputs.collision_m)
+                                eta_m=sc.swarm.eta_m, collision_m=sc.outputs.collision_m,
+                                separation=separation_series(result, samples["separation"]),
+                                shore=shore_distance_series(result, plan.grid,
+                                                            samples["shore_clearance"]))
         if "plan.png" in files:
             figs = {"plan": files["plan.png"], **figs}
         files["figures"] = figs

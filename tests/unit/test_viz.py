@@ -14,8 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
-from usvswarm.errors import ExportError, MapError
+from usvswarm.errors import ExportError, MapError, UsvSwarmError
 from usvswarm.maps.grid import GridMap
+from usvswarm.metrics import separation_series, shore_distance_series
 from usvswarm.sim.result import SimResult
 from usvswarm.viz import (
     animate,
@@ -30,7 +31,7 @@ from usvswarm.viz import (
     save_figure,
     write_report,
 )
-from usvswarm.viz.figures import separation_series, shore_clearance, unwrap_pair, wrap_pi
+from usvswarm.viz.figures import figure_samples, unwrap_pair, wrap_pi
 from usvswarm.viz.report import flatten_metrics, unit_for
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -144,8 +145,8 @@ def test_plot_plan_draws_map_frame_attribution_and_zooms(tmp_path):
     assert any("safety zone" in t.get_text() for t in labels)
     assert is_png(save_figure(fig, tmp_path / "plan.png"))
     # the image really shows the safety tint between water and land
-    img = ax.get_images()[0].get_array()
-    assert img.shape == (200, 300, 3)
+    img = ax.get_images()[0].get_array()  # the shared RGBA map image
+    assert img.shape == (200, 300, 4) and (img[..., 3] == 255).all()
     assert tuple(img[45, 150]) != tuple(img[150, 150]) != tuple(img[10, 150])
 
 
@@ -253,14 +254,14 @@ def test_unwrap_pair_keeps_the_true_error(act, ref):
 def test_separation_series_analytic_and_counts_lost_vehicles():
     res = make_result(3, 10)
     res.positions[:] = np.array([[0.0, 0.0], [5.0, 0.0], [12.0, 0.0]])
-    _, min_sep, nn = separation_series(res)
-    np.testing.assert_allclose(min_sep, 5.0)
-    np.testing.assert_allclose(nn[0], [5.0, 5.0, 7.0])
+    sep = separation_series(res)
+    np.testing.assert_allclose(sep.min_m, 5.0)
+    np.testing.assert_allclose(sep.nn_m[0], [5.0, 5.0, 7.0])
     # a lost vehicle still floats there: it is still an obstacle (as in metrics.json)
     res.active[5:, 0] = False
-    _, min_sep, nn = separation_series(res)
-    np.testing.assert_allclose(min_sep[5:], 5.0)
-    np.testing.assert_allclose(nn[5:, 0], 5.0)
+    sep = separation_series(res)
+    np.testing.assert_allclose(sep.min_m[5:], 5.0)
+    np.testing.assert_allclose(sep.nn_m[5:, 0], 5.0)
 
 
 @settings(max_examples=25, deadline=None)
@@ -270,20 +271,24 @@ def test_separation_series_matches_brute_force_pdist(n, seed):
 
     res = make_result(n, 5, seed=seed)
     res.positions[:] = np.random.default_rng(seed).uniform(0, 50, (5, n, 2))
-    _, min_sep, _ = separation_series(res)
     brute = [pdist(res.positions[k]).min() for k in range(5)]
-    np.testing.assert_allclose(min_sep, brute, rtol=1e-12)
+    np.testing.assert_allclose(separation_series(res).min_m, brute, rtol=1e-12)
 
 
 def test_plot_separation_lines_and_large_n_histogram():
-    fig = plot_separation(make_result(3, 60), eta_m=3.0, collision_m=2.0, dpi=40)
+    fig = plot_separation(separation_series(make_result(3, 60)), eta_m=3.0, collision_m=2.0,
+                          dpi=40)
     ys = {round(float(ln.get_ydata()[0]), 6) for ln in fig.axes[0].get_lines()
           if len(set(ln.get_ydata())) == 1}
     assert {6.0, 2.0} <= ys
-    big = plot_separation(make_result(1000, 50), eta_m=3.0, collision_m=2.0, dpi=40)
+    big = plot_separation(separation_series(make_result(1000, 50)), eta_m=3.0, collision_m=2.0,
+                          dpi=40)
     assert len(big.axes) == 2 and len(big.axes[1].patches) > 0  # histogram bars
-    single = plot_separation(make_result(1, 20), eta_m=3.0, collision_m=2.0, dpi=40)
+    single = plot_separation(separation_series(make_result(1, 20)), eta_m=3.0, collision_m=2.0,
+                             dpi=40)
     assert any("no separation" in s for s in all_texts(single))
+    with pytest.raises(UsvSwarmError, match="separation_series"):  # draws series, not results
+        plot_separation(make_result(3, 10), eta_m=3.0, collision_m=2.0)
 
 
 # -- shore clearance --------------------------------------------------------------------------
@@ -292,22 +297,39 @@ def test_shore_clearance_analytic():
     res = make_result(2, 4)
     # north shore: land rows 0..39 -> last land row centre at y = (200 - 39 - 0.5) * 2 = 321 m
     res.positions[:] = np.array([[301.0, 300.0], [301.0, 250.0]])  # on a column centre
-    d = shore_clearance(res, grid)
-    np.testing.assert_allclose(d[:, 0], 21.0, atol=1e-9)
-    np.testing.assert_allclose(d[:, 1], 71.0, atol=1e-9)
-    fig = plot_shore_clearance(res, grid, eta_m=3.0, dpi=40)
+    shore = shore_distance_series(res, grid)
+    np.testing.assert_allclose(shore.distance_m[:, 0], 21.0, atol=1e-9)
+    np.testing.assert_allclose(shore.distance_m[:, 1], 71.0, atol=1e-9)
+    # one rule: a lost vehicle still floats there, its clearance is still drawn
+    res.active[2:, 0] = False
+    np.testing.assert_allclose(shore_distance_series(res, grid).distance_m[:, 0], 21.0,
+                               atol=1e-9)
+    fig = plot_shore_clearance(shore, eta_m=3.0, dpi=40)
     ys = {round(float(ln.get_ydata()[0]), 6) for ln in fig.axes[0].get_lines()
           if len(set(ln.get_ydata())) == 1}
     assert 15.0 in ys
 
 
 # -- run figures + report ---------------------------------------------------------------------
+def run_figures(res, grid, out, metrics, dpi):
+    """make_run_figures with the metrics series, as the pipeline calls it."""
+    n = figure_samples(res.n_vehicles)
+    return make_run_figures(res, grid, PATH, metrics, out, dpi=dpi,
+                            separation=separation_series(res, n["separation"]),
+                            shore=shore_distance_series(res, grid, n["shore_clearance"]))
+
+
+def test_make_run_figures_needs_the_metrics_series(tmp_path):
+    with pytest.raises(UsvSwarmError, match="separation_series"):
+        make_run_figures(make_result(3, 20), make_grid(), PATH, {}, tmp_path)
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("n", [3, 1000])
 def test_make_run_figures_writes_all_pngs(tmp_path, n):
     res = make_result(n, 150)
     t0 = time.perf_counter()
-    figs = make_run_figures(res, make_grid(), PATH, {"min_separation_m": 5.1}, tmp_path,
-                            dpi=50)
+    figs = run_figures(res, make_grid(), tmp_path, {"min_separation_m": 5.1}, dpi=50)
     elapsed = time.perf_counter() - t0
     names = ["tracks", "formations", "speed_refs", "tracking", "separation", "shore_clearance",
              "cross_track"]
@@ -322,7 +344,7 @@ def test_make_run_figures_writes_all_pngs(tmp_path, n):
 
 def _some_pngs(tmp_path):
     res = make_result(3, 40)
-    return make_run_figures(res, make_grid(), PATH, {}, tmp_path, dpi=40)
+    return run_figures(res, make_grid(), tmp_path, {}, dpi=40)
 
 
 def test_write_report_is_self_contained_and_escaped(tmp_path):

@@ -8,16 +8,8 @@ import numpy as np
 
 from usvswarm.errors import ExportError
 from usvswarm.fileio import atomic_target
-from usvswarm.viz.figures import (
-    LARGE_N,
-    draw_map,
-    label_map_axes,
-    masked_positions,
-    new_figure,
-    time_stride,
-    vehicle_colors,
-    zoom_to,
-)
+from usvswarm.viz.canvas import LARGE_N, masked_positions, new_figure, time_stride, vehicle_colors
+from usvswarm.viz.maplayer import draw_map, label_map_axes, zoom_to
 
 
 def _writer(suffix: str, fps: float):
