@@ -341,7 +341,7 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
     if not write:
         return RunOutcome(out, plan, result, metrics, files)
     files["scenario.toml"] = write_text(out / "scenario.toml", dump_scenario(sc))
-    files.update(write_plan_outputs(plan, out, figure=sc.outputs.figures))
+    files.update(write_plan_outputs(plan, out, figure=False))
     files["map.npy"] = write_npy(out / "map.npy", plan.grid.land)
     files["path.csv"] = write_path_csv(plan.path, out)
     frame = result.to_frame()
@@ -351,34 +351,129 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
         out / "trajectories.csv", lambda p: frame.to_csv(p, index=False, float_format="%.6f")
     )
     files["metrics.json"] = write_json(out / "metrics.json", metrics)
-    if sc.outputs.figures or sc.outputs.report:
-        from usvswarm.metrics import separation_series, shore_distance_series
-        from usvswarm.viz.run_figures import figure_samples, make_run_figures
+    files.update(_write_figures_and_exports(sc, plan, result, metrics, out,
+                                            animate if animate is not None else sc.outputs.animate))
+    return RunOutcome(out, plan, result, metrics, files)
 
-        samples = figure_samples(result.n_vehicles)
-        figs = make_run_figures(result, plan.grid, plan.path, metrics, out,
-                                eta_m=sc.swarm.eta_m, collision_m=sc.outputs.collision_m,
-                                separation=separation_series(result, samples["separation"]),
-                                shore=shore_distance_series(result, plan.grid,
-                                                            samples["shore_clearance"]))
-        if "plan.png" in files:
-            figs = {"plan": files["plan.png"], **figs}
-        files["figures"] = figs
-        if sc.outputs.report:
-            from usvswarm.viz.report import write_report
 
-            files["report.html"] = write_report(out, figs, metrics, dump_scenario(sc),
-                                                title=f"usvswarm run: {sc.name}",
-                                                attribution=plan.grid.attribution or None)
-    if animate if animate is not None else sc.outputs.animate:
-        from usvswarm.viz.animate import animate as _animate
+# --------------------------------------------------------------------------------------
+# figures, report, animation and exports of a run folder
+#: Run figures a second process draws (after the exports) while this one draws the map
+#: figures (plan, tracks, formations): about half the drawing each.
+_CHILD_FIGURES = ("speed_refs", "tracking", "separation", "shore_clearance", "cross_track")
 
-        files["animation"] = _animate(result, plan.grid, plan.path, out / "figures" / "swarm.gif")
-    if sc.outputs.export and plan.grid.georef is not None:
+#: What a forked output worker inherits from this process (nothing large is pickled).
+_FORKED: dict = {}
+
+
+def _second_process_pays() -> bool:
+    """A forked helper process for the outputs: with >= 2 usable cores, where fork exists,
+    from the main thread of a non-daemon process (a sweep worker keeps to one process)."""
+    import multiprocessing
+    import os
+    import threading
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return (cores >= 2 and "fork" in multiprocessing.get_all_start_methods()
+            and threading.current_thread() is threading.main_thread()
+            and not multiprocessing.current_process().daemon)
+
+
+def _forked_outputs(names: tuple, export: bool) -> dict:
+    """In the forked worker: the exports, then the run figures ``names``."""
+    st = _FORKED
+    done: dict = {}
+    if export:
         from usvswarm.export import export_run
 
-        files["export"] = export_run(out)
-    return RunOutcome(out, plan, result, metrics, files)
+        done["export"] = export_run(st["out"])
+    if names:
+        done["figures"] = _run_figures(st, names)
+    return done
+
+
+def _run_figures(st: dict, names) -> dict:
+    from usvswarm.viz.run_figures import make_run_figures
+
+    return make_run_figures(st["result"], st["grid"], st["path"], st["metrics"], st["out"],
+                            eta_m=st["eta_m"], collision_m=st["collision_m"],
+                            separation=st["separation"], shore=st["shore"], only=names)
+
+
+def _write_figures_and_exports(sc: Scenario, plan: Plan, result, metrics: dict, out: Path,
+                               animate: bool) -> dict:
+    """plan.png, the run figures, report.html, the animation and the exports.
+
+    The metrics series the figures draw are computed here (viz draws, metrics derives). When
+    a second core pays, a forked worker writes the exports and half of the figures while
+    this process draws the rest; the files are the same as in one process.
+    """
+    files: dict = {}
+    draw = sc.outputs.figures or sc.outputs.report
+    export = bool(sc.outputs.export and plan.grid.georef is not None)
+    st: dict = {}
+    if draw:
+        from usvswarm.metrics import separation_series, shore_distance_series
+        from usvswarm.viz.run_figures import RUN_FIGURES, figure_samples
+
+        samples = figure_samples(result.n_vehicles)
+        st = {"result": result, "grid": plan.grid, "path": plan.path, "metrics": metrics,
+              "out": out, "eta_m": sc.swarm.eta_m, "collision_m": sc.outputs.collision_m,
+              "separation": separation_series(result, samples["separation"]),
+              "shore": shore_distance_series(result, plan.grid, samples["shore_clearance"])}
+    child_names = _CHILD_FIGURES if draw else ()
+    pool = None
+    future = None
+    if (export or draw) and _second_process_pays():
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        _FORKED.clear()
+        _FORKED.update(st, out=out)
+        pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
+        future = pool.submit(_forked_outputs, child_names, export)
+    try:
+        if sc.outputs.figures:
+            from usvswarm.viz.canvas import save_figure
+
+            files["plan.png"] = save_figure(plan.plot(), out / "plan.png")
+        figs: dict = {}
+        if draw:
+            mine = tuple(n for n in RUN_FIGURES if future is None or n not in child_names)
+            figs = _run_figures(st, mine)
+        forked = future.result() if future is not None else {}
+        if draw:
+            figs.update(forked.get("figures", {}))
+            figs = {n: figs[n] for n in RUN_FIGURES if n in figs}
+            if "plan.png" in files:
+                figs = {"plan": files["plan.png"], **figs}
+            files["figures"] = figs
+            if sc.outputs.report:
+                from usvswarm.viz.report import write_report
+
+                files["report.html"] = write_report(out, figs, metrics, dump_scenario(sc),
+                                                    title=f"usvswarm run: {sc.name}",
+                                                    attribution=plan.grid.attribution or None)
+        if animate:
+            from usvswarm.viz.animate import animate as _animate
+
+            files["animation"] = _animate(result, plan.grid, plan.path,
+                                          out / "figures" / "swarm.gif")
+        if export:
+            if future is None:
+                from usvswarm.export import export_run
+
+                files["export"] = export_run(out)
+            else:
+                files["export"] = forked["export"]
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+            _FORKED.clear()
+    return files
 
 
 __all__ = [

@@ -78,7 +78,11 @@ def save_figure(fig, path, dpi: float | None = None) -> Path:
         rgba = np.asarray(canvas.buffer_rgba())
         bg = (np.array(fig.get_facecolor()) * 255).round().astype(np.uint8)
         top, bottom, left, right = _trim_box(rgba, bg, int(round(PAD_INCHES * fig.dpi)))
-        img = Image.fromarray(np.ascontiguousarray(rgba[top:bottom, left:right]), "RGBA")
+        box = rgba[top:bottom, left:right]
+        if bg[3] == 255:  # opaque background: every pixel is opaque, RGB is the same picture
+            img = Image.fromarray(np.ascontiguousarray(box[..., :3]), "RGB")
+        else:
+            img = Image.fromarray(np.ascontiguousarray(box), "RGBA")
         with atomic_target(path) as tmp:
             img.save(tmp, format="PNG", dpi=(fig.dpi, fig.dpi))
     finally:

@@ -23,7 +23,7 @@ def figure_samples(n_vehicles: int) -> dict[str, int]:
 
 def make_run_figures(result, grid, path, metrics, out_dir, eta_m: float = 3.0,
                      collision_m: float = 2.0, *, separation=None, shore=None,
-                     dpi: float = 110.0) -> dict[str, Path]:
+                     dpi: float = 110.0, only=None) -> dict[str, Path]:
     """Write tracks, formations, speed_refs, tracking, separation, shore_clearance, cross_track.
 
     ``separation`` and ``shore`` are the series of :mod:`usvswarm.metrics`
@@ -31,9 +31,15 @@ def make_run_figures(result, grid, path, metrics, out_dir, eta_m: float = 3.0,
     :func:`figure_samples`), computed by the caller: viz draws, metrics derives. Files go to
     ``out_dir/figures/<name>.png``; each figure is released after saving. Speed bounds are
     taken from ``metrics["speed_min_mps"]`` / ``["speed_max_mps"]`` when present. Returns
-    ``{name: path}`` in that order.
+    ``{name: path}`` in that order; ``only`` (names of :data:`RUN_FIGURES`) writes those.
     """
-    if separation is None or (grid is not None and shore is None):
+    wanted = RUN_FIGURES if only is None else tuple(only)
+    unknown = sorted(set(wanted) - set(RUN_FIGURES))
+    if unknown:
+        raise UsvSwarmError(f"unknown run figure(s) {unknown}; known: {', '.join(RUN_FIGURES)}")
+    needs_sep = "separation" in wanted
+    needs_shore = "shore_clearance" in wanted and grid is not None
+    if (needs_sep and separation is None) or (needs_shore and shore is None):
         raise UsvSwarmError(
             "make_run_figures needs separation= (usvswarm.metrics.separation_series) and, "
             "with a map, shore= (usvswarm.metrics.shore_distance_series)")
@@ -52,7 +58,7 @@ def make_run_figures(result, grid, path, metrics, out_dir, eta_m: float = 3.0,
     }
     out: dict[str, Path] = {}
     for name in RUN_FIGURES:
-        if name == "shore_clearance" and grid is None:
+        if name not in wanted or (name == "shore_clearance" and grid is None):
             continue
         fig = makers[name]()
         try:
