@@ -359,8 +359,8 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
 # --------------------------------------------------------------------------------------
 # figures, report, animation and exports of a run folder
 #: Run figures a second process draws (after the exports) while this one draws the map
-#: figures (plan, tracks, formations): about half the drawing each.
-_CHILD_FIGURES = ("speed_refs", "tracking", "separation", "shore_clearance", "cross_track")
+#: figures (plan, tracks, formations) and the tracking panels: about half the CPU time each.
+_CHILD_FIGURES = ("speed_refs", "separation", "shore_clearance", "cross_track")
 
 #: What a forked output worker inherits from this process (nothing large is pickled).
 _FORKED: dict = {}
@@ -431,6 +431,9 @@ def _write_figures_and_exports(sc: Scenario, plan: Plan, result, metrics: dict, 
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
+        if draw:  # both processes draw: import matplotlib once, before the fork
+            import matplotlib.backends.backend_agg  # noqa: F401
+            import matplotlib.figure  # noqa: F401
         _FORKED.clear()
         _FORKED.update(st, out=out)
         pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))

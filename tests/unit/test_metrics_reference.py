@@ -60,7 +60,7 @@ def _inside_at_start(positions, threshold_m):
 
     if positions.shape[1] < 2:
         return 0
-    return int(np.count_nonzero(pdist(positions[0]) < threshold_m))
+    return int(np.count_nonzero(pdist(positions[0]) <= threshold_m))
 
 
 def _random_run(seed, T, N, spread_m=30.0, step_m=1.5):
@@ -158,10 +158,21 @@ def test_near_misses_count_entries_during_the_run():
     m = compute_metrics(_result(pos), eta_m=3.0, collision_m=2.0)
     assert m["near_misses"] == 2
     assert m["collisions"] == 1
-    # exactly 2 eta is not inside (the zone is distance < 2 eta)
-    assert compute_metrics(_result(_line_of_two([9.0, 6.0, 9.0])), eta_m=3.0)["near_misses"] == 0
+    # coming to exactly 2 eta is an entry (distance <= 2 eta), as in the old count
+    assert compute_metrics(_result(_line_of_two([9.0, 6.0, 9.0])), eta_m=3.0)["near_misses"] == 1
     # a collision state at the start is a collision
     assert compute_metrics(_result(_line_of_two([1.0, 5.0])), collision_m=2.0)["collisions"] == 1
+
+
+def test_a_pair_placed_at_two_eta_that_dips_inside_has_not_entered():
+    # placed at 2 eta (off by rounding either way), then a fraction of a millimetre inside,
+    # then out: the start, not an approach (issue 10 item 4)
+    for start in (6.0, 6.0 + 4e-15, 6.0 - 4e-15):
+        pos = _line_of_two([start, 5.9999, 5.998, 6.04, 9.0])
+        assert compute_metrics(_result(pos), eta_m=3.0)["near_misses"] == 0, start
+    # ... but coming back after leaving is an entry
+    pos = _line_of_two([6.0, 5.999, 6.5, 5.5, 7.0])
+    assert compute_metrics(_result(pos), eta_m=3.0)["near_misses"] == 1
 
 
 # -- series: one rule for lost vehicles -----------------------------------------------------

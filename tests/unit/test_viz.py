@@ -122,6 +122,33 @@ def test_save_figure_writes_valid_png_atomically(tmp_path):
     assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["x.png"]  # no temp left
 
 
+def test_save_figure_trims_like_bbox_tight_from_one_render(tmp_path):
+    from matplotlib.patches import Rectangle
+
+    from usvswarm.viz.canvas import PAD_INCHES, new_figure
+
+    fig = new_figure((4.0, 3.0), dpi=100)
+    fig.set_layout_engine("none")
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_axis_off()
+    ax.set_xlim(0, 400)
+    ax.set_ylim(0, 300)
+    ax.add_patch(Rectangle((100, 100), 50, 40, facecolor="k", lw=0))  # 50 x 40 px, 100 dpi
+    with Image.open(save_figure(fig, tmp_path / "a.png")) as im:
+        pad = round(PAD_INCHES * 100)
+        assert abs(im.width - (50 + 2 * pad)) <= 1 and abs(im.height - (40 + 2 * pad)) <= 1
+        assert im.mode == "RGB"  # opaque background
+        px = np.asarray(im)
+        assert (px[pad + 2:-pad - 2, pad + 2:-pad - 2] == 0).all()  # the black box
+        assert (px[:pad - 1] == 255).all()  # the white margin
+    # the same picture as matplotlib's bbox_inches="tight" on real figures
+    fig = plot_cross_track(make_result(3, 50), dpi=60)
+    save_figure(fig, tmp_path / "b.png")
+    fig.savefig(tmp_path / "c.png", bbox_inches="tight", pad_inches=PAD_INCHES)
+    with Image.open(tmp_path / "b.png") as b, Image.open(tmp_path / "c.png") as c:
+        assert abs(b.width - c.width) <= 3 and abs(b.height - c.height) <= 3
+
+
 # -- plan (Fig. 10) ---------------------------------------------------------------------------
 def test_plot_plan_draws_map_frame_attribution_and_zooms(tmp_path):
     grid = make_grid()

@@ -8,10 +8,11 @@ draw and print what these return.
 All distances in metres. Separation uses every recorded sample; event counts count
 *entries* into the unsafe state, so a pair that stays close for a minute is one event:
 
-* ``near_misses``: entries of a pair into the 2 eta zone (distance < 2 eta) during the run;
-  a pair that starts at, or inside, 2 eta has not entered it at t = 0;
-* ``collisions``: entries below the collision distance, a pair already closer at the start
-  counting as one (a collision state must never exist);
+* ``near_misses``: entries of a pair into the 2 eta zone (distance <= 2 eta) during the
+  run; a pair that starts at (to rounding, :data:`NEAR_MISS_REL_TOL`) or inside 2 eta has
+  not entered it, and counts only if it comes back after leaving;
+* ``collisions``: entries within the collision distance, a pair already that close at the
+  start counting as one (a collision state must never exist);
 * ``groundings``: entries of a vehicle onto land, the start included.
 
 Lost vehicles (one rule, see :mod:`usvswarm.metrics.series`): physical quantities
@@ -39,6 +40,10 @@ from usvswarm.metrics.series import (
     shore_distance_series,
 )
 
+#: Relative slack of the near-miss threshold: a swarm placed at exactly 2 eta is at it,
+#: whatever the rounding of the placement (6 m * 1e-9 = 6 nm).
+NEAR_MISS_REL_TOL = 1e-9
+
 
 def pair_distance_stats(positions: np.ndarray):
     """Per-sample minimum pairwise distance (T,) and the nearest-neighbour distance (T, N).
@@ -54,9 +59,9 @@ def pair_distance_stats(positions: np.ndarray):
 
 def count_pair_events(positions: np.ndarray, threshold_m: float, *,
                       count_initial: bool = True) -> int:
-    """Number of times a pair of vehicles comes closer than ``threshold_m`` (entries).
+    """Number of times a pair of vehicles comes within ``threshold_m`` (entries).
 
-    ``count_initial``: a pair already closer at the first sample counts as one event (the
+    ``count_initial``: a pair already within at the first sample counts as one event (the
     collision rule); ``False`` is the near-miss rule (entries during the run only).
     """
     return count_pair_entries(positions, threshold_m, count_initial=count_initial)
@@ -90,7 +95,8 @@ def compute_metrics(
         "n_vehicles": int(N),
         "path_length_m": float(result.path_length_m),
         "min_separation_m": min_sep,
-        "near_misses": count_pair_entries(pos, 2.0 * eta_m, count_initial=False),
+        "near_misses": count_pair_entries(pos, 2.0 * eta_m, count_initial=False,
+                                          rel_tol=NEAR_MISS_REL_TOL),
         "collisions": count_pair_entries(pos, collision_m, count_initial=True),
         "near_miss_threshold_m": 2.0 * eta_m,
         "collision_threshold_m": float(collision_m),
@@ -145,6 +151,7 @@ def compute_metrics(
 
 
 __all__ = [
+    "NEAR_MISS_REL_TOL",
     "SeparationSeries",
     "ShoreSeries",
     "compute_metrics",

@@ -73,24 +73,25 @@ def nearest_neighbour_distances(positions: np.ndarray) -> np.ndarray:
 
 
 def _close_pair_keys(pos: np.ndarray, k0: int, k1: int, threshold_m: float) -> np.ndarray:
-    """Sorted int64 keys ``k * N^2 + a * N + b`` (a < b) of pairs closer than the threshold
-    (strictly) at instants k0 <= k < k1."""
+    """Sorted int64 keys ``k * N^2 + a * N + b`` (a < b) of pairs within the threshold
+    (distance <= threshold_m) at instants k0 <= k < k1."""
     T, N, _ = pos.shape
     p = pos[k0:k1]
     if N <= BRUTE_MAX_N:
         a, b = np.triu_indices(N, 1)
         dx = p[:, a, 0] - p[:, b, 0]
         dy = p[:, a, 1] - p[:, b, 1]
-        k, q = np.nonzero(np.sqrt(dx * dx + dy * dy) < threshold_m)
+        k, q = np.nonzero(np.sqrt(dx * dx + dy * dy) <= threshold_m)
         keys = (k + k0).astype(np.int64) * (N * N) + a[q] * N + b[q]
         return keys  # row-major nonzero: already sorted
     pts = _stacked(p, threshold_m)
-    ij = _tree(pts).query_pairs(threshold_m, output_type="ndarray")
+    # a slightly larger radius: a superset, then the same test as the direct method
+    ij = _tree(pts).query_pairs(threshold_m * (1.0 + 1e-12), output_type="ndarray")
     if len(ij) == 0:
         return np.zeros(0, np.int64)
     i, j = ij[:, 0], ij[:, 1]
     d = pts[i, :2] - pts[j, :2]
-    keep = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) < threshold_m
+    keep = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) <= threshold_m
     i, j = i[keep], j[keep]
     k = i // N
     a = np.minimum(i, j) % N
@@ -100,18 +101,21 @@ def _close_pair_keys(pos: np.ndarray, k0: int, k1: int, threshold_m: float) -> n
 
 
 def count_pair_entries(positions: np.ndarray, threshold_m: float, *,
-                       count_initial: bool = False) -> int:
-    """Times a pair of vehicles comes closer than ``threshold_m`` (strictly): entries.
+                       count_initial: bool = False, rel_tol: float = 0.0) -> int:
+    """Times a pair of vehicles comes within ``threshold_m`` (distance <= it): entries.
 
-    A pair counts once per entry, however long it stays close. A pair already closer at the
+    A pair counts once per entry, however long it stays close. A pair already within at the
     first sample is an entry only with ``count_initial`` (a swarm that starts at, or inside,
-    the threshold has not come closer). Chunks overlap by one instant so that an entry is
-    judged against the previous instant wherever the chunk starts.
+    the threshold has not come closer): it counts again only after it has left. ``rel_tol``
+    widens the threshold by that fraction, so that a placement at exactly the threshold, off
+    by rounding, is "at" it. Chunks overlap by one instant so that an entry is judged
+    against the previous instant wherever the chunk starts.
     """
     pos = np.asarray(positions, float)
     T, N, _ = pos.shape
     if N < 2 or T == 0 or not threshold_m > 0:
         return 0
+    threshold_m = float(threshold_m) * (1.0 + float(rel_tol))
     nn2 = N * N
     budget = _BRUTE_ELEMS if N <= BRUTE_MAX_N else _TREE_POINTS
     per = N * (N - 1) // 2 if N <= BRUTE_MAX_N else N

@@ -69,11 +69,16 @@ def save_figure(fig, path, dpi: float | None = None) -> Path:
     from PIL import Image
 
     path = Path(path)
+    canvas = fig.canvas
+    if not isinstance(canvas, FigureCanvasAgg):  # e.g. a pyplot figure on another backend
+        with atomic_target(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=dpi if dpi is not None else "figure",
+                        bbox_inches="tight", pad_inches=PAD_INCHES)
+        return path
     old_dpi = fig.dpi
     if dpi is not None and dpi != old_dpi:
         fig.set_dpi(dpi)
     try:
-        canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
         canvas.draw()
         rgba = np.asarray(canvas.buffer_rgba())
         bg = (np.array(fig.get_facecolor()) * 255).round().astype(np.uint8)
