@@ -110,9 +110,10 @@ def min_shore_distance(positions, grid) -> float:
     """Smallest ``grid.clearance_at_xy`` over all points (..., 2), m (inf if no land).
 
     The same number as the minimum of the full evaluation, from a fraction of the points:
-    a point in cell c has a clearance within half a cell diagonal of the cell centre's
-    (``grid.clearance_m[c]``), so only points whose lower bound reaches the smallest upper
-    bound can hold the minimum; those few are evaluated exactly.
+    a point in cell c has a clearance of at least the cell centre's (``grid.clearance_m[c]``)
+    minus half a cell diagonal, so only points whose lower bound reaches the exact clearance
+    of the point in the clearest-looking cell can hold the minimum; those few are evaluated
+    exactly.
     """
     pts = np.asarray(positions, float).reshape(-1, 2)
     if len(pts) == 0 or not np.asarray(grid.land).any():
@@ -126,7 +127,8 @@ def min_shore_distance(positions, grid) -> float:
     col = np.clip(np.atleast_1d(col), 0, grid.width - 1)
     centre = np.asarray(grid.clearance_m, float)[row, col]
     half_diag = 0.5 * np.sqrt(2.0) * float(grid.resolution_m)
-    upper = float(np.min(centre)) + half_diag
+    best = int(np.argmin(centre))  # its exact clearance bounds the minimum from above
+    upper = float(grid.clearance_at_xy(x[best:best + 1], y[best:best + 1])[0])
     cand = centre - half_diag <= upper + 1e-9 * max(upper, 1.0)
     return float(np.min(grid.clearance_at_xy(x[cand], y[cand])))
 
