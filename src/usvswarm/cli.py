@@ -277,6 +277,14 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_replay(args) -> int:
+    from usvswarm.viz.replay import write_replay
+
+    page = write_replay(Path(args.run_dir))
+    print(f"replay: {page} ({os.path.getsize(page) / 1e6:.1f} MB); open it in a browser")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from usvswarm.sweep import run_sweep_cli
 
@@ -343,6 +351,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--format", default="all",
                    help="comma list of geojson,gpx,kml,qgc-wpl,moos,parquet,csv or 'all'")
     e.set_defaults(func=cmd_export)
+
+    rp = sub.add_parser("replay", help="write (or rewrite) a run folder's interactive replay.html")
+    rp.add_argument("run_dir", help="a run folder written by usvswarm run / demo")
+    rp.set_defaults(func=cmd_replay)
 
     sw = sub.add_parser("sweep", help="Monte-Carlo sweep on Dask")
     sw.add_argument("sweep", nargs="?", help="SWEEP.toml")

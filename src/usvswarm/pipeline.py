@@ -360,8 +360,10 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
             figs = {"plan": files["plan.png"], **figs}
         files["figures"] = figs
         if sc.outputs.report:
+            from usvswarm.viz.replay import write_replay
             from usvswarm.viz.report import write_report
 
+            files["replay.html"] = write_replay(out, vt_s=result.vt_s)
             files["report.html"] = write_report(out, figs, metrics, dump_scenario(sc),
                                                 title=f"usvswarm run: {sc.name}",
                                                 attribution=plan.grid.attribution or None)

@@ -1,0 +1,517 @@
+"""``replay.html``: an interactive, self-contained replay of one run folder in the browser.
+
+:func:`write_replay` reads what a run folder holds (``trajectories.csv``, ``path.csv``,
+``plan.json``, ``map.npy``, ``scenario.toml``, ``metrics.json`` and, from the traffic
+layer, ``ships.csv``; see docs/INTERFACES.md "run folder") and writes one HTML file that
+works from disk with no network: the map is an embedded PNG, the JavaScript and CSS are
+inline (template ``replay_template.html`` next to this module), and the recorded data is
+packed as base64 typed arrays (Float32 positions, Uint16 headings, Uint8 speeds, bit-packed
+``active`` flags), decimated in time to a size budget (:func:`replay_data`). The page draws
+on a canvas (map, reference path, vehicles with short trails, barycentre, virtual target,
+neighbour links within ``visibility_m``, lost vehicles, ships with their domains) and plots
+the minimum separation and the shore distance over time in a strip under the map.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from usvswarm.errors import ExportError
+from usvswarm.fileio import write_text
+from usvswarm.viz.replay_series import (
+    envelope_min,
+    frame_indices,
+    min_separation_series,
+    shore_distance_series,
+)
+
+#: Instants kept at most (a slider cannot address more) and instants x vehicles at most
+#: (about 11 bytes each before base64: keeps a 1000-USV hour under the 30 MB budget).
+MAX_FRAMES = 4000
+MAX_VEHICLE_SAMPLES = 1_300_000
+#: Points of the time strip (screen columns) and of the reference path polyline.
+STRIP_POINTS = 2000
+PATH_POINTS = 4000
+#: Largest side of the embedded map image, pixels (bigger masks are box-downsampled).
+MAP_MAX_PX = 4096
+#: Ship domain: the Fujii & Tanaka (1971) ellipse for harbours and narrow channels,
+#: 6 L x 1.6 L (full axes along x across the ship's course), centred on the ship.
+DOMAIN_ALONG_L = 3.0
+DOMAIN_ACROSS_L = 0.8
+
+LAND_RGB = (216, 200, 160)
+WATER_RGB = (214, 234, 248)
+
+_TEMPLATE = "replay_template.html"
+_DATA_MARK = "/*__USVSWARM_REPLAY_DATA__*/null"
+
+
+@dataclass
+class RunRecord:
+    """What a run folder holds, as arrays: T recorded instants, N vehicles (map metres)."""
+
+    run_dir: Path
+    t: np.ndarray  # (T,) s
+    ids: np.ndarray  # (N,) vehicle ids
+    positions: np.ndarray  # (T, N, 2) m, NaN where not recorded
+    headings: np.ndarray  # (T, N) rad, east = 0, counter-clockwise
+    speeds: np.ndarray  # (T, N) m/s
+    active: np.ndarray  # (T, N) bool
+    path_xy: np.ndarray | None  # (P, 2) m
+    path_s: np.ndarray | None  # (P,) m
+    plan: dict
+    scenario: dict
+    metrics: dict
+    land: np.ndarray | None  # (H, W) bool, row 0 north
+    resolution_m: float | None
+    ships: list  # [{"name", "length_m", "beam_m", "t", "xy", "course"}]
+
+
+def _fail(path: Path, what: str):
+    raise ExportError(f"{path}: {what}")
+
+
+def _read_json(path: Path) -> dict:
+    if not path.is_file():
+        return {}
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        _fail(path, f"invalid JSON ({exc})")
+    if not isinstance(d, dict):
+        _fail(path, "top level must be a JSON object")
+    return d
+
+
+def _read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = ()):
+    import pandas as pd
+
+    wanted = set(required) | set(optional)
+    try:
+        df = pd.read_csv(path, usecols=lambda c: c in wanted)
+    except Exception as exc:  # pandas raises several types
+        _fail(path, f"cannot be read as CSV ({type(exc).__name__}: {exc})".replace("\n", " "))
+    missing = [c for c in required if c not in df.columns]
+    if missing:
+        _fail(path, f"missing column(s) {', '.join(missing)}")
+    if len(df) == 0:
+        _fail(path, "no rows")
+    return df
+
+
+def _numeric(df, col: str, path: Path, finite: bool = False) -> np.ndarray:
+    import pandas as pd
+
+    v = pd.to_numeric(df[col], errors="coerce").to_numpy(float)
+    if finite and not np.isfinite(v).all():
+        bad = df[col][~np.isfinite(v)].iloc[0]
+        _fail(path, f"column {col} has a non-numeric value {bad!r}")
+    return v
+
+
+def _bool_column(df, col: str) -> np.ndarray:
+    v = df[col]
+    if v.dtype == bool:
+        return v.to_numpy(bool)
+    s = v.astype(str).str.strip().str.lower()
+    return s.isin(("true", "1", "1.0", "yes")).to_numpy(bool)
+
+
+def load_run(run_dir) -> RunRecord:
+    """Read a run folder for the replay; ExportError naming the file if it is not one."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ExportError(f"{run_dir}: run folder not found")
+    traj_path = run_dir / "trajectories.csv"
+    if not traj_path.is_file():
+        raise ExportError(f"{run_dir}: not a usvswarm run folder (no trajectories.csv)")
+    df = _read_table(traj_path, ("t", "vehicle", "x_m", "y_m"),
+                     ("heading_rad", "speed_mps", "active"))
+    t_all = _numeric(df, "t", traj_path, finite=True)
+    vid = _numeric(df, "vehicle", traj_path, finite=True)
+    if np.any(vid != np.round(vid)) or np.any(vid < 0):
+        _fail(traj_path, "column vehicle must hold integer ids >= 0")
+    t, ti = np.unique(t_all, return_inverse=True)
+    ids, vi = np.unique(vid.astype(np.int64), return_inverse=True)
+    T, N = len(t), len(ids)
+
+    def grid_of(values, fill):
+        a = np.full((T, N), fill, dtype=np.asarray(values).dtype)
+        a[ti, vi] = values
+        return a
+
+    pos = np.stack([grid_of(_numeric(df, "x_m", traj_path), np.nan),
+                    grid_of(_numeric(df, "y_m", traj_path), np.nan)], axis=-1)
+    head = grid_of(_numeric(df, "heading_rad", traj_path), np.nan) if "heading_rad" in df \
+        else np.full((T, N), np.nan)
+    speed = grid_of(_numeric(df, "speed_mps", traj_path), np.nan) if "speed_mps" in df \
+        else np.full((T, N), np.nan)
+    act = grid_of(_bool_column(df, "active"), False) if "active" in df \
+        else np.isfinite(pos).all(axis=2)
+
+    path_xy = path_s = None
+    path_csv = run_dir / "path.csv"
+    if path_csv.is_file():
+        pdf = _read_table(path_csv, ("s_m", "x_m", "y_m"))
+        path_s = _numeric(pdf, "s_m", path_csv, finite=True)
+        path_xy = np.column_stack([_numeric(pdf, "x_m", path_csv, finite=True),
+                                   _numeric(pdf, "y_m", path_csv, finite=True)])
+    plan = _read_json(run_dir / "plan.json")
+    metrics = _read_json(run_dir / "metrics.json")
+    scenario: dict = {}
+    scen_path = run_dir / "scenario.toml"
+    if scen_path.is_file():
+        import tomllib
+
+        try:
+            scenario = tomllib.loads(scen_path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            _fail(scen_path, f"invalid TOML ({exc})")
+    land, res = _read_map(run_dir, plan, scenario)
+    ships = _read_ships(run_dir / "ships.csv", scenario)
+    return RunRecord(run_dir, t, ids, pos, head, speed, act, path_xy, path_s, plan, scenario,
+                     metrics, land, res, ships)
+
+
+def _read_map(run_dir: Path, plan: dict, scenario: dict):
+    npy = run_dir / "map.npy"
+    if not npy.is_file():
+        return None, None
+    try:
+        land = np.load(npy, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        _fail(npy, f"cannot be read as a .npy array ({exc})")
+    if land.ndim != 2 or min(land.shape) < 1:
+        _fail(npy, f"expected a 2-D land mask, got shape {land.shape}")
+    m = plan.get("map") if isinstance(plan.get("map"), dict) else {}
+    res = m.get("resolution_m", plan.get("resolution_m"))
+    if res is None:
+        res = (scenario.get("map") or {}).get("resolution_m")
+    if isinstance(res, bool) or not isinstance(res, (int, float)) or not (math.isfinite(res)
+                                                                          and res > 0):
+        _fail(run_dir / "plan.json", f"key 'map.resolution_m' must be a positive number "
+              f"(needed to place map.npy), got {res!r}")
+    return land.astype(bool), float(res)
+
+
+def _read_ships(path: Path, scenario: dict) -> list:
+    """ships.csv (t, ship, x_m, y_m, course_rad, speed_mps) + sizes from [[traffic.ships]]."""
+    if not path.is_file():
+        return []
+    df = _read_table(path, ("t", "ship", "x_m", "y_m"), ("course_rad", "speed_mps"))
+    sizes = {}
+    traffic = scenario.get("traffic") if isinstance(scenario.get("traffic"), dict) else {}
+    for k, s in enumerate(traffic.get("ships") or []):
+        if isinstance(s, dict):
+            sizes[str(s.get("name", k))] = s
+    t = _numeric(df, "t", path, finite=True)
+    x = _numeric(df, "x_m", path)
+    y = _numeric(df, "y_m", path)
+    course = _numeric(df, "course_rad", path) if "course_rad" in df else np.full(len(df), np.nan)
+    speed = _numeric(df, "speed_mps", path) if "speed_mps" in df else np.full(len(df), np.nan)
+    names = df["ship"].astype(str).to_numpy()
+    out = []
+    for name in dict.fromkeys(names):  # one entry per ship, in order of appearance
+        sel = names == name
+        order = np.argsort(t[sel], kind="stable")
+        size = sizes.get(name, {})
+        length = _size(size.get("length_m"), path, name, "length_m")
+        beam = _size(size.get("beam_m"), path, name, "beam_m")
+        out.append({"name": name, "length_m": length, "beam_m": beam, "t": t[sel][order],
+                    "xy": np.column_stack([x[sel], y[sel]])[order],
+                    "course": course[sel][order], "speed": speed[sel][order]})
+    return out
+
+
+def _size(v, path: Path, name: str, key: str):
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+        _fail(path.parent / "scenario.toml", f"traffic.ships {name!r}: {key} must be a positive "
+              f"number, got {v!r}")
+    return float(v)
+
+
+# --------------------------------------------------------------------------------------
+# packing
+def _b64(a: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+
+
+def _f32(a) -> str:
+    return _b64(np.asarray(a, dtype="<f4"))
+
+
+def map_png_uri(land: np.ndarray, max_px: int = MAP_MAX_PX) -> tuple[str, tuple[int, int]]:
+    """The land mask as a 2-colour PNG ``data:`` URI (row 0 north) and its (width, height)."""
+    from PIL import Image
+
+    img = Image.fromarray(np.where(land, 255, 0).astype(np.uint8), mode="L")
+    if max(img.size) > max_px:
+        f = max_px / max(img.size)
+        size = (max(1, round(img.width * f)), max(1, round(img.height * f)))
+        img = img.resize(size, Image.Resampling.BOX)
+    pal = Image.fromarray((np.asarray(img) >= 128).astype(np.uint8), mode="P")
+    pal.putpalette(list(WATER_RGB) + list(LAND_RGB))
+    buf = io.BytesIO()
+    pal.save(buf, format="PNG", optimize=True, bits=1)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii"), img.size
+
+
+def _interp_nan(t_new, t, v):
+    """np.interp, NaN outside [t[0], t[-1]] and where ``v`` is NaN nearby."""
+    out = np.interp(t_new, t, v)
+    out[(t_new < t[0] - 1e-9) | (t_new > t[-1] + 1e-9)] = np.nan
+    return out
+
+
+def _section(scenario: dict, name: str) -> dict:
+    s = scenario.get(name)
+    return s if isinstance(s, dict) else {}
+
+
+def _positive_or(v, default: float) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+        return default
+    return float(v)
+
+
+def replay_data(run: RunRecord, vt_s: np.ndarray | None = None, *,
+                max_frames: int = MAX_FRAMES,
+                max_vehicle_samples: int = MAX_VEHICLE_SAMPLES) -> dict:
+    """The page's data: JSON-ready dict of scalars and base64 typed arrays.
+
+    ``vt_s`` (T,) virtual-target arc length per recorded instant (m), when known.
+    Vehicles' headings are packed as Uint16 (2 pi / 65536 rad steps), speeds as Uint8
+    (``speed_scale`` m/s steps, 255 = unknown), ``active`` one bit per sample.
+    """
+    T, N = run.positions.shape[:2]
+    idx = frame_indices(T, N, max_frames=max_frames, max_vehicle_samples=max_vehicle_samples)
+    t = run.t[idx]
+    pos = run.positions[idx]
+    act = run.active[idx]
+    head = np.mod(run.headings[idx], 2 * np.pi)
+    hq = np.where(np.isfinite(head), np.round(head / (2 * np.pi) * 65536.0) % 65536, 0)
+    sp = run.speeds[idx]
+    finite_sp = np.isfinite(sp)
+    smax = float(np.nanmax(np.abs(sp))) if finite_sp.any() else 0.0
+    scale = smax / 254.0 if smax > 0 else 1.0
+    sq = np.where(finite_sp, np.clip(np.round(np.abs(sp) / scale), 0, 254), 255)
+
+    # barycentre of active vehicles (as SimResult.centroid), NaN when none is active
+    w = (act & np.isfinite(pos).all(axis=2)).astype(float)
+    cnt = w.sum(axis=1)
+    cen = np.einsum("tn,tnk->tk", w, np.nan_to_num(pos)) / np.where(cnt > 0, cnt, 1)[:, None]
+    cen[cnt == 0] = np.nan
+
+    swarm = _section(run.scenario, "swarm")
+    outputs = _section(run.scenario, "outputs")
+    eta = _positive_or(swarm.get("eta_m"), 3.0)
+    data: dict = {
+        "version": 1,
+        "title": f"usvswarm replay: {run.scenario.get('name') or run.run_dir.name}",
+        "n": int(N),
+        "frames": len(idx),
+        "recorded": int(T),
+        "ids": run.ids.astype(int).tolist(),
+        "t": _f32(t),
+        "xy": _f32(pos.reshape(-1)),
+        "heading": _b64(hq.astype("<u2").reshape(-1)) if np.isfinite(head).any() else None,
+        "speed": _b64(sq.astype(np.uint8).reshape(-1)),
+        "speed_scale": scale,
+        "active": _b64(np.packbits(act.reshape(-1), bitorder="little")),
+        "centroid": _f32(cen.reshape(-1)),
+        "visibility_m": _positive_or(swarm.get("visibility_m"), 60.0),
+        "eta_m": eta,
+        "near_miss_m": 2.0 * eta,
+        "collision_m": _positive_or(outputs.get("collision_m"),
+                                    _positive_or(run.metrics.get("collision_threshold_m"), 2.0)),
+        "map": None,
+        "path": None,
+        "vt": None,
+        "vt_s": None,
+        "ships": [],
+    }
+    bounds = [pos[..., 0], pos[..., 1]]
+    if run.path_xy is not None:
+        k = np.unique(np.linspace(0, len(run.path_xy) - 1, min(PATH_POINTS, len(run.path_xy)))
+                      .round().astype(int))
+        data["path"] = _f32(run.path_xy[k].reshape(-1))
+        bounds = [np.append(bounds[0], run.path_xy[:, 0]), np.append(bounds[1], run.path_xy[:, 1])]
+    if vt_s is not None and run.path_xy is not None and len(vt_s) == T:
+        vs = np.asarray(vt_s, float)
+        s = run.path_s
+        vx = np.interp(vs[idx], s, run.path_xy[:, 0])
+        vy = np.interp(vs[idx], s, run.path_xy[:, 1])
+        data["vt"] = _f32(np.column_stack([vx, vy]).reshape(-1))
+        data["vt_s"] = {"t": _b64(np.asarray(run.t, "<f8")), "s": _b64(vs.astype("<f8"))}
+    grid = None
+    m = run.plan.get("map") if isinstance(run.plan.get("map"), dict) else {}
+    attribution = str(m.get("attribution") or "")
+    if run.land is not None:
+        from usvswarm.maps.grid import GridMap
+
+        grid = GridMap(run.land, run.resolution_m, name=str(m.get("name") or "map"),
+                       attribution=attribution)
+        uri, (w_px, h_px) = map_png_uri(run.land)
+        x0, x1, y0, y1 = grid.extent_m
+        data["map"] = {"png": uri, "extent": [x0, x1, y0, y1], "name": grid.name,
+                       "width_px": w_px, "height_px": h_px, "has_land": bool(run.land.any())}
+    data["attribution"] = attribution
+    fin = [b[np.isfinite(b)] for b in bounds]
+    if fin[0].size and fin[1].size:
+        data["bounds"] = [float(fin[0].min()), float(fin[0].max()),
+                          float(fin[1].min()), float(fin[1].max())]
+    elif data["map"] is not None:
+        data["bounds"] = data["map"]["extent"]
+    else:
+        data["bounds"] = [0.0, 1.0, 0.0, 1.0]
+    data["strip"] = _strip(run, grid)
+    data["ships"], ship_blobs = _ships(run, t)
+    data.update(ship_blobs)
+    dt_rec = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    data["trail_frames"] = int(np.clip(round(60.0 / max(dt_rec, 1e-6)), 2, 12 if N > 200 else 120))
+    duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    data["default_speed"] = _nice_speed(duration / 60.0)
+    data["summary"] = _summary(run, N, duration)
+    return data
+
+
+def _summary(run: RunRecord, n: int, duration_s: float) -> str:
+    """One line under the title: size, duration and the run's headline metrics."""
+    m = run.metrics
+    parts = [f"{n} USV{'s' if n != 1 else ''}", f"{duration_s:.0f} s"]
+    if isinstance(m.get("arrived"), bool):
+        parts.append("arrived" if m["arrived"] else "not arrived")
+    for key, label in (("min_separation_m", "min separation"),
+                       ("min_shore_distance_m", "min shore distance")):
+        v = m.get(key)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+            parts.append(f"{label} {v:.2f} m")
+    for key in ("collisions", "near_misses", "groundings"):
+        v = m.get(key)
+        if isinstance(v, int) and not isinstance(v, bool):
+            parts.append(f"{key.replace('_', ' ')} {v}")
+    return " · ".join(parts)
+
+
+def _nice_speed(x: float) -> float:
+    """Playback speed (sim seconds per second) that plays the run in about a minute."""
+    for v in (1, 2, 5, 10, 20, 50, 100, 200, 500):
+        if x <= v:
+            return float(v)
+    return 1000.0
+
+
+def _strip(run: RunRecord, grid) -> dict:
+    sep = min_separation_series(run.positions)
+    ts, sep_b = envelope_min(run.t, sep, STRIP_POINTS)
+    strip = {"t": _f32(ts), "min_sep": _f32(sep_b), "shore": None, "shore_t": None}
+    if grid is not None and grid.land.any():
+        shore = shore_distance_series(run.positions, grid)
+        tsh, sh_b = envelope_min(run.t, shore, STRIP_POINTS)
+        strip["shore_t"] = _f32(tsh)
+        strip["shore"] = _f32(sh_b)
+    return strip
+
+
+def _ships(run: RunRecord, t: np.ndarray):
+    """Ship states resampled at the page's instants: (meta list, {"ship_xy", "ship_course"})."""
+    S = len(run.ships)
+    if S == 0:
+        return [], {"ship_xy": None, "ship_course": None, "ship_speed": None}
+    F = len(t)
+    xy = np.full((F, S, 2), np.nan)
+    course = np.full((F, S), np.nan)
+    speed = np.full((F, S), np.nan)
+    meta = []
+    for k, sh in enumerate(run.ships):  # a loop over ships, each vectorised over time
+        st = sh["t"]
+        xy[:, k, 0] = _interp_nan(t, st, sh["xy"][:, 0])
+        xy[:, k, 1] = _interp_nan(t, st, sh["xy"][:, 1])
+        c = sh["course"]
+        if np.isfinite(c).all():
+            course[:, k] = np.mod(_interp_nan(t, st, np.unwrap(c)), 2 * np.pi)
+        if np.isfinite(sh["speed"]).all():
+            speed[:, k] = _interp_nan(t, st, sh["speed"])
+        L, B = sh["length_m"], sh["beam_m"]
+        meta.append({"name": sh["name"], "length_m": L, "beam_m": B,
+                     "domain_m": [DOMAIN_ALONG_L * L, DOMAIN_ACROSS_L * L] if L else None})
+    return meta, {"ship_xy": _f32(xy.reshape(-1)), "ship_course": _f32(course.reshape(-1)),
+                  "ship_speed": _f32(speed.reshape(-1))}
+
+
+# --------------------------------------------------------------------------------------
+# page
+def render_replay(data: dict) -> str:
+    """The page as a string: the template with ``data`` embedded as JSON."""
+    template = resources.files("usvswarm.viz").joinpath(_TEMPLATE).read_text("utf-8")
+    if _DATA_MARK not in template:  # pragma: no cover - packaging error
+        raise ExportError(f"replay template {_TEMPLATE} has no data mark")
+    payload = json.dumps(data, allow_nan=False, separators=(",", ":"), default=_json_default)
+    payload = payload.replace("</", "<\\/").replace("<!--", "<\\!--")
+    page = template.replace("__USVSWARM_TITLE__", html.escape(data.get("title", "usvswarm replay")))
+    return page.replace(_DATA_MARK, payload, 1)
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"cannot serialise {type(o).__name__}")
+
+
+def _previous_vt(run: RunRecord, page: Path) -> np.ndarray | None:
+    """The virtual target's arc length kept in an earlier replay.html of the same run.
+
+    The run folder has no file of its own for ``vt_s``; a page written by the pipeline holds
+    it, so ``usvswarm replay`` rewriting that page keeps the virtual target.
+    """
+    if not page.is_file():
+        return None
+    try:
+        text = page.read_text(encoding="utf-8")
+        start = text.index('"vt_s":{"t":"')
+        end = text.index("}", start)
+        blob = json.loads("{" + text[start:end + 1] + "}")["vt_s"]
+        t = np.frombuffer(base64.b64decode(blob["t"]), "<f8")
+        s = np.frombuffer(base64.b64decode(blob["s"]), "<f8")
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+        return None
+    if len(t) != len(run.t) or len(s) != len(t) or not np.allclose(t, run.t, atol=1e-6):
+        return None
+    return s.copy()
+
+
+def _clean_nan(obj):
+    """NaN/inf -> None in the JSON scalars (arrays keep NaN inside their bytes)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean_nan(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_clean_nan(v) for v in obj]
+    return obj
+
+
+def write_replay(run_dir, vt_s: np.ndarray | None = None) -> Path:
+    """Write (or rewrite) ``run_dir/replay.html`` from the run folder, atomically.
+
+    ``vt_s`` (T,) the virtual target's arc length per recorded instant (the pipeline passes
+    ``SimResult.vt_s``); when None, the one kept in an existing page of the same run is
+    reused, else the page shows no virtual target.
+    """
+    run = load_run(run_dir)
+    page = Path(run_dir) / "replay.html"
+    if vt_s is None:
+        vt_s = _previous_vt(run, page)
+    data = _clean_nan(replay_data(run, vt_s))
+    return write_text(page, render_replay(data))
