@@ -35,9 +35,9 @@ from usvswarm.viz.replay_series import (
 )
 
 #: Instants kept at most (a slider cannot address more) and instants x vehicles at most
-#: (about 11 bytes each before base64: keeps a 1000-USV hour under the 30 MB budget).
+#: (about 11 bytes each, 15 after base64: at most ~24 MB, under the 30 MB page budget).
 MAX_FRAMES = 4000
-MAX_VEHICLE_SAMPLES = 1_300_000
+MAX_VEHICLE_SAMPLES = 1_600_000
 #: Points of the time strip (screen columns) and of the reference path polyline.
 STRIP_POINTS = 2000
 PATH_POINTS = 4000
