@@ -168,6 +168,34 @@ def test_ships_and_domains_are_drawn(synthetic_run, open_page):
     _assert_clean(p)
 
 
+def test_pipeline_writes_the_replay_and_report_links_it(tmp_path, open_page):
+    """A short Portsmouth run through the pipeline: replay.html with its virtual target."""
+    import dataclasses
+    import json
+    import re
+
+    from usvswarm.pipeline import run_scenario
+    from usvswarm.scenario import load_scenario
+
+    sc = load_scenario("portsmouth")
+    sc = sc.replace(sim=dataclasses.replace(sc.sim, t_max_s=120.0),
+                    outputs=dataclasses.replace(sc.outputs, export=False))
+    outcome = run_scenario(sc, tmp_path / "run")
+    page_path = outcome.files["replay.html"]
+    assert page_path == tmp_path / "run" / "replay.html"
+    text = page_path.read_text(encoding="utf-8")
+    assert "© OpenStreetMap contributors" in text and "data:image/png;base64," in text
+    assert page_path.stat().st_size < 3e6
+    data = json.loads(re.search(r'type="application/json">(.*?)</script>', text, re.S).group(1))
+    assert data["vt"] is not None and data["n"] == 3
+    report = (tmp_path / "run" / "report.html").read_text(encoding="utf-8")
+    assert '<a href="replay.html">' in report and 'id="table-per_vehicle"' in report
+    p = open_page(page_path)
+    assert p.page.evaluate("usvswarmReplay.frames") == len(outcome.result.t)
+    assert p.page.inner_text("#credit").startswith("Map data © OpenStreetMap contributors")
+    _assert_clean(p)
+
+
 def test_open_water_1000_page_is_small_and_plays_at_20_fps(open_water_1000, open_page):
     page_path, info = open_water_1000
     size_mb = page_path.stat().st_size / 1e6

@@ -459,8 +459,14 @@ def render_replay(data: dict) -> str:
         raise ExportError(f"replay template {_TEMPLATE} has no data mark")
     payload = json.dumps(data, allow_nan=False, separators=(",", ":"), default=_json_default)
     payload = payload.replace("</", "<\\/").replace("<!--", "<\\!--")
-    page = template.replace("__USVSWARM_TITLE__", html.escape(data.get("title", "usvswarm replay")))
-    return page.replace(_DATA_MARK, payload, 1)
+    credit = str(data.get("attribution") or "")
+    marks = {"__USVSWARM_TITLE__": html.escape(data.get("title", "usvswarm replay")),
+             "__USVSWARM_CREDIT_HIDDEN__": "" if credit else " hidden",
+             "__USVSWARM_CREDIT__": html.escape(f"Map data {credit}" if credit else "")}
+    head, tail = template.split(_DATA_MARK, 1)
+    for mark, text in marks.items():  # in the template only, never inside the data
+        head = head.replace(mark, text)
+    return head + payload + tail
 
 
 def _json_default(o):
