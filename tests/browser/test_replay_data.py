@@ -187,6 +187,8 @@ def test_foreign_or_broken_folders_are_export_errors(tmp_path, run_folder):
     (tmp_path / "notes.txt").write_text("hello")
     with pytest.raises(ExportError, match="not a usvswarm run folder"):
         load_run(tmp_path)
+    with pytest.raises(ExportError, match="notes.txt: not a folder"):
+        load_run(tmp_path / "notes.txt")
     run = tmp_path / "r"
     run_folder(run, n=2, samples=10, ships=False)
     (run / "trajectories.csv").write_text("t,vehicle,x_m\n0,0,1\n")

@@ -93,6 +93,8 @@ def _bool_column(df, col: str) -> np.ndarray:
 def load_run(run_dir) -> RunRecord:
     """Read a run folder for the replay; ExportError naming the file if it is not one."""
     run_dir = Path(run_dir)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ExportError(f"{run_dir}: not a folder (give a run folder written by usvswarm run)")
     if not run_dir.is_dir():
         raise ExportError(f"{run_dir}: run folder not found")
     traj_path = run_dir / "trajectories.csv"
