@@ -231,3 +231,27 @@ def test_open_water_1000_page_is_small_and_plays_at_20_fps(open_water_1000, open
     page.wait_for_timeout(100)
     assert page.inner_text("#tooltip").startswith("USV ")
     _assert_clean(p)
+
+
+@pytest.mark.parametrize("samples", [1, 3])
+def test_minimal_run_folder_one_vehicle_no_map(tmp_path, open_page, samples):
+    """Only trajectories.csv (one vehicle, no map, path, scenario or metrics): still a page."""
+    from usvswarm.viz.replay import write_replay
+
+    rows = "\n".join(f"{k}.0,0,{10.0 * k},5.0" for k in range(samples))
+    (tmp_path / "trajectories.csv").write_text("t,vehicle,x_m,y_m\n" + rows + "\n")
+    p = open_page(write_replay(tmp_path))
+    page = p.page
+    assert page.evaluate("usvswarmReplay.n") == 1
+    assert not page.is_visible("#credit")
+    page.click("#play")
+    page.keyboard.press("ArrowRight")
+    page.evaluate("usvswarmReplay.setTime(0)")
+    x, y = page.evaluate("usvswarmReplay.vehicleClient(0)")
+    page.mouse.move(x, y)
+    page.wait_for_timeout(100)
+    text = page.inner_text("#tooltip")
+    assert "USV 0" in text and "speed n/a" in text and "nearest neighbour n/a" in text
+    page.mouse.click(640, 820)  # the strip, whatever it holds
+    page.wait_for_timeout(100)
+    _assert_clean(p)
