@@ -14,13 +14,14 @@ from hypothesis import strategies as st
 
 from usvswarm.errors import ScenarioError
 from usvswarm.sweep import (
+    RunStatus,
     apply_axes,
     current_en,
     execute_run,
-    flatten_metrics,
     load_runs,
     load_sweep,
     mean_ci,
+    metric_columns,
     parse_sweep,
     plan_runs,
     read_journal,
@@ -229,10 +230,10 @@ def test_seed_for_formula():
 
 
 # -- rows ----------------------------------------------------------------------------------
-def test_flatten_metrics_aggregates_per_vehicle():
+def test_metric_columns_aggregates_per_vehicle():
     from usvswarm.scenario import Scenario
 
-    flat = flatten_metrics(fake_metrics(Scenario().with_vehicles(3)))
+    flat = metric_columns(fake_metrics(Scenario().with_vehicles(3)))
     assert flat["total_distance_m"] == 60.0
     assert flat["total_energy_proxy_m3ps2"] == 3.0
     assert flat["n_active_at_end"] == 2
@@ -243,10 +244,10 @@ def test_flatten_metrics_aggregates_per_vehicle():
 def test_execute_run_records_errors(sweep_file, tmp_path):
     run = plan_runs(load_sweep(sweep_file))[4]  # n = 3
     row = execute_run(run, CountingRun(str(tmp_path / "log"), fail_n=(3,)))
-    assert row["status"] == "error" and row["success"] is False
+    assert row["status"] is RunStatus.ERROR and row["success"] is False
     assert row["error"] == "RuntimeError: boom n=3"
     ok = execute_run(run, CountingRun(str(tmp_path / "log")))
-    assert ok["status"] == "ok" and ok["error"] == "" and ok["run_id"] == run.run_id
+    assert ok["status"] is RunStatus.OK and ok["error"] == "" and ok["run_id"] == run.run_id
     assert ok["seed"] == run.seed and ok["n_vehicles"] == 3 and ok["wall_time_s"] >= 0
 
 
@@ -381,7 +382,7 @@ def test_example_sweep_is_valid_and_copied():
 def test_summary_tables_and_categorical_axes(tmp_path):
     import pandas as pd
 
-    from usvswarm.viz.sweep_figures import success_table, write_sweep_summary, xte_table
+    from usvswarm.sweep import success_table, write_sweep_summary, xte_table
 
     df = pd.DataFrame({
         "run_id": [f"r{i}" for i in range(6)],
@@ -413,13 +414,14 @@ def test_summary_tables_and_categorical_axes(tmp_path):
 def test_success_plot_all_or_nothing():
     import pandas as pd
 
+    from usvswarm.sweep import success_table
     from usvswarm.viz.figures import close_figure
     from usvswarm.viz.sweep_figures import plot_success_vs_axis
 
     for n in (1, 3, 7, 20, 60):
         for value in (True, False):
             df = pd.DataFrame({"n_vehicles": [2] * n + [4] * n, "success": [value] * (2 * n)})
-            close_figure(plot_success_vs_axis(df, "n_vehicles"))
+            close_figure(plot_success_vs_axis(success_table(df, "n_vehicles"), "n_vehicles"))
 
 
 def test_one_sweep_per_folder(sweep_file, tmp_path, client):

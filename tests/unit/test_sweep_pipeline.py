@@ -46,7 +46,7 @@ WALL = {"wall_time_s", "plan_wall_time_s", "sim_wall_time_s"}
 def test_real_sweep_matches_direct_runs(tmp_path):
     from usvswarm.cli import main
     from usvswarm.pipeline import run_scenario
-    from usvswarm.sweep import flatten_metrics, load_runs, load_sweep, plan_runs
+    from usvswarm.sweep import load_runs, load_sweep, metric_columns, plan_runs
 
     (tmp_path / "tiny.toml").write_text(TINY)
     sweep = tmp_path / "sweep.toml"
@@ -61,7 +61,7 @@ def test_real_sweep_matches_direct_runs(tmp_path):
     seeds = {r.seed for r in runs}
     assert len(seeds) == 2
     for run in (runs[0], runs[3]):
-        direct = flatten_metrics(run_scenario(run.scenario, tmp_path / "direct",
+        direct = metric_columns(run_scenario(run.scenario, tmp_path / "direct",
                                               write=False).metrics)
         row = df.loc[run.run_id]
         assert row.seed == run.seed == direct["seed"]

@@ -1,8 +1,12 @@
-"""Figures and the self-contained HTML summary of a Monte-Carlo sweep (``usvswarm sweep``).
+"""Figures and the self-contained HTML page of a Monte-Carlo sweep (``usvswarm sweep``).
 
-Inputs are the sweep's rows as a pandas DataFrame (:func:`usvswarm.sweep.load_runs`). A run
-is a *success* when it arrived with no collision and no grounding; a run that raised counts
-as a failure. Proportions carry Wilson 95 % score intervals, means Student-t 95 % intervals.
+These functions draw and print what they are given: the tables of
+:mod:`usvswarm.sweep.stats` (success rates with Wilson 95 % score intervals, means with
+Student-t 95 % intervals, the distributions per group), computed and passed in by
+:func:`usvswarm.sweep.summary.write_sweep_summary`. Nothing here imports the sweep.
+A row of a success table: ``value`` (label), ``x`` (number or None), ``runs``,
+``successes``, ``rate``, ``lo``, ``hi``; of the cross-track table: ``n_vehicles``, ``runs``,
+``mean``, ``lo``, ``hi``, ``values`` (every run's value).
 matplotlib is imported lazily and draws on the Agg canvas (no screen needed).
 """
 
@@ -27,61 +31,15 @@ CAPTIONS = {
 }
 
 
-def axis_key_columns(axis: str) -> list[str]:
-    """Row columns holding an axis' value (``offset_m`` is two columns)."""
-    return ["offset_along_m", "offset_across_m"] if axis == "offset_m" else [axis]
-
-
-def axis_groups(df, axis: str) -> list[tuple[str, object, object]]:
-    """[(label, x value or None, sub-frame)] of the rows grouped by an axis, in value order."""
-    cols = axis_key_columns(axis)
-    if any(c not in df.columns for c in cols):
-        return []
-    out = []
-    for key, sub in df.groupby(cols if len(cols) > 1 else cols[0], sort=True, dropna=False):
-        if len(cols) > 1:
-            label = "(" + ", ".join(f"{float(k):g}" for k in key) + ")"
-            x = None
-        else:
-            key = key[0] if isinstance(key, tuple) else key
-            try:
-                x = float(key)
-                label = f"{x:g}"
-            except (TypeError, ValueError):
-                x, label = None, str(key)
-        out.append((label, x, sub))
-    return out
-
-
-def success_table(df, axis: str) -> list[dict]:
-    """Per axis value: runs, successes, rate and its Wilson 95 % interval."""
-    from usvswarm.sweep import wilson_interval
-
-    rows = []
-    for label, x, sub in axis_groups(df, axis):
-        n = len(sub)
-        k = int(_success(sub).sum())
-        lo, hi = wilson_interval(k, n)
-        rows.append({"value": label, "x": x, "runs": n, "successes": k,
-                     "rate": k / n if n else math.nan, "lo": float(lo), "hi": float(hi)})
-    return rows
-
-
-def _success(df) -> np.ndarray:
-    if "success" not in df.columns:
-        return np.zeros(len(df), bool)
-    return df["success"].fillna(False).astype(bool).to_numpy()
-
-
 def _new_figure(figsize):
     from usvswarm.viz.figures import new_figure
 
     return new_figure(figsize=figsize)
 
 
-def plot_success_vs_axis(df, axis: str):
-    """Success rate against one axis with Wilson 95 % intervals (a Figure)."""
-    rows = success_table(df, axis)
+def plot_success_vs_axis(rows: list[dict], axis: str):
+    """Success rate against one axis with Wilson 95 % intervals (a Figure); ``rows``: the
+    axis' success table."""
     fig = _new_figure((6.0, 4.0))
     ax = fig.add_subplot(1, 1, 1)
     numeric = rows and all(r["x"] is not None for r in rows) and len(rows) > 1
@@ -106,28 +64,23 @@ def plot_success_vs_axis(df, axis: str):
     return fig
 
 
-def _group_axis(df, axes: list[str]) -> str | None:
-    if "n_vehicles" in df.columns and df["n_vehicles"].nunique() > 1:
-        return "n_vehicles"
-    for a in axes:
-        if all(c in df.columns for c in axis_key_columns(a)):
-            return a
-    return None
+#: (column, title, y label) of the two distribution panels.
+DISTRIBUTION_PANELS = (
+    ("min_separation_m", "Minimum pairwise separation", "min separation (m)"),
+    ("min_shore_distance_m", "Minimum distance to the shore", "min shore distance (m)"),
+)
 
 
-def plot_distributions(df, axes: list[str] = ()):
-    """Box plots of min separation and min shore distance, grouped by one axis (a Figure)."""
+def plot_distributions(groups: list[tuple[str, dict]], group: str | None = None):
+    """Box plots of min separation and min shore distance per group (a Figure).
+
+    ``groups``: [(label, {column: finite values})]; ``group``: the axis they are grouped by."""
     fig = _new_figure((10.0, 4.0))
-    group = _group_axis(df, list(axes))
-    groups = axis_groups(df, group) if group else [("all runs", None, df)]
-    for j, (col, title, ylabel) in enumerate([
-            ("min_separation_m", "Minimum pairwise separation", "min separation (m)"),
-            ("min_shore_distance_m", "Minimum distance to the shore", "min shore distance (m)")]):
+    for j, (col, title, ylabel) in enumerate(DISTRIBUTION_PANELS):
         ax = fig.add_subplot(1, 2, j + 1)
         data, labels = [], []
-        for label, _, sub in groups:
-            v = sub[col].to_numpy(float) if col in sub.columns else np.array([])
-            v = v[np.isfinite(v)]
+        for label, values in groups:
+            v = np.asarray(values.get(col, ()), float)
             data.append(v if v.size else np.array([np.nan]))
             labels.append(label)
         ax.boxplot(data, showmeans=True, showfliers=False)
@@ -143,24 +96,9 @@ def plot_distributions(df, axes: list[str] = ()):
     return fig
 
 
-def xte_table(df) -> list[dict]:
-    """Per number of vehicles: mean barycentre RMS cross-track error and its t 95 % CI."""
-    from usvswarm.sweep import mean_ci
-
-    if "centroid_xte_rms_m" not in df.columns or "n_vehicles" not in df.columns:
-        return []
-    rows = []
-    for n, sub in df.groupby("n_vehicles", sort=True):
-        v = sub["centroid_xte_rms_m"].to_numpy(float)
-        m, lo, hi = mean_ci(v)
-        rows.append({"n_vehicles": float(n), "runs": int(np.isfinite(v).sum()), "mean": m,
-                     "lo": lo, "hi": hi})
-    return rows
-
-
-def plot_xte_vs_n(df):
-    """Barycentre RMS cross-track error vs number of vehicles, mean +- t 95 % CI (a Figure)."""
-    rows = xte_table(df)
+def plot_xte_vs_n(rows: list[dict]):
+    """Barycentre RMS cross-track error vs number of vehicles, mean +- t 95 % CI (a Figure);
+    ``rows``: the cross-track table."""
     fig = _new_figure((6.0, 4.0))
     ax = fig.add_subplot(1, 1, 1)
     if rows:
@@ -174,9 +112,9 @@ def plot_xte_vs_n(df):
             yerr = np.clip([(m - lo)[has_ci], (hi - m)[has_ci]], 0.0, None)
             ax.errorbar(n[has_ci], m[has_ci], yerr=yerr,
                         fmt="none", capsize=4, color="tab:red", label="Student-t 95 % CI")
-        for g in df.groupby("n_vehicles"):
-            v = g[1]["centroid_xte_rms_m"].to_numpy(float)
-            ax.plot(np.full(v.size, float(g[0])), v, ".", color="0.5", alpha=0.5, ms=4)
+        for r in rows:
+            v = np.asarray(r["values"], float)
+            ax.plot(np.full(v.size, r["n_vehicles"]), v, ".", color="0.5", alpha=0.5, ms=4)
         ax.legend(fontsize=8)
     else:
         ax.text(0.5, 0.5, "no finished runs", transform=ax.transAxes, ha="center")
@@ -187,24 +125,23 @@ def plot_xte_vs_n(df):
     return fig
 
 
-def make_sweep_figures(df, axes: list[str], out_dir) -> dict[str, Path]:
-    """Write ``out_dir/figures/*.png``; returns {name: path} in display order."""
+def make_sweep_figures(success: dict[str, list[dict]], distributions: list[tuple[str, dict]],
+                       group: str | None, xte: list[dict], out_dir) -> dict[str, Path]:
+    """Write ``out_dir/figures/*.png``; returns {name: path} in display order.
+
+    ``success``: {axis: success table} of the axes to plot (``"_all"``: one group of all
+    runs, written as ``success.png``); ``distributions``, ``group``: the groups of
+    :func:`plot_distributions`; ``xte``: the cross-track table."""
     from usvswarm.viz.figures import close_figure, save_figure
 
     figdir = Path(out_dir) / "figures"
     figs: dict[str, Path] = {}
-    # an axis with a single value is a constant of the sweep: tabled, not plotted
-    axes = [a for a in axes if len(axis_groups(df, a)) > 1]
-    for axis in axes:
-        fig = plot_success_vs_axis(df, axis)
-        figs[f"success_{axis}"] = save_figure(fig, figdir / f"success_{axis}.png")
-        close_figure(fig)
-    if not axes:
-        fig = plot_success_vs_axis(df.assign(_all="all runs"), "_all")
-        figs["success"] = save_figure(fig, figdir / "success.png")
-        close_figure(fig)
-    for name, make in (("distributions", lambda: plot_distributions(df, axes)),
-                       ("xte_vs_n", lambda: plot_xte_vs_n(df))):
+    makers = [(f"success_{axis}" if axis != "_all" else "success",
+               lambda rows=rows, axis=axis: plot_success_vs_axis(rows, axis))
+              for axis, rows in success.items()]
+    makers += [("distributions", lambda: plot_distributions(distributions, group)),
+               ("xte_vs_n", lambda: plot_xte_vs_n(xte))]
+    for name, make in makers:
         fig = make()
         figs[name] = save_figure(fig, figdir / f"{name}.png")
         close_figure(fig)
@@ -241,18 +178,16 @@ def _pct(p: float) -> str:
     return "n/a" if not math.isfinite(p) else f"{100 * p:.0f} %"
 
 
-def render_sweep_summary(df, axes: list[str], figures: dict[str, Path], sweep_toml: str,
-                         title: str) -> str:
-    """The summary page as a string: overview, success per axis, figures, errors, sweep file."""
-    from usvswarm.sweep import wilson_interval
+def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte: list[dict],
+                         failed: list[tuple[str, str]], figures: dict[str, Path],
+                         sweep_toml: str, title: str) -> str:
+    """The summary page as a string: overview, success per axis, figures, errors, sweep file.
 
+    ``overview``: runs, ok, successes, rate, lo, hi, median_wall_time_s; ``success``: {axis:
+    success table}; ``failed``: [(run_id, error)]."""
     esc = html.escape
-    n = len(df)
-    ok = int((df["status"] == "ok").sum()) if "status" in df.columns else 0
-    k = int(_success(df).sum())
-    lo, hi = wilson_interval(k, n)
-    wall = df["wall_time_s"].to_numpy(float) if "wall_time_s" in df.columns else np.array([])
-    wall = wall[np.isfinite(wall)]
+    n, ok, k = overview["runs"], overview["ok"], overview["successes"]
+    wall = overview["median_wall_time_s"]
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              f"<title>{esc(title)}</title><style>{_CSS}</style></head><body>",
              f"<h1>{esc(title)}</h1>",
@@ -264,16 +199,14 @@ def render_sweep_summary(df, axes: list[str], figures: dict[str, Path], sweep_to
                  ["runs", n], ["finished ok", ok], ["failed (error)", n - ok],
                  ["successes", k],
                  ["success rate (Wilson 95 % CI)",
-                  f"{_pct(k / n if n else math.nan)} [{_pct(float(lo))}, {_pct(float(hi))}]"],
-                 ["median wall time per run (s)", float(np.median(wall)) if wall.size else "n/a"],
+                  f"{_pct(overview['rate'])} [{_pct(overview['lo'])}, {_pct(overview['hi'])}]"],
+                 ["median wall time per run (s)", wall if wall is not None else "n/a"],
              ])]
-    for axis in axes:
-        rows = success_table(df, axis)
+    for axis, rows in success.items():
         parts.append(f"<h2>Success rate by {esc(axis)}</h2>")
         parts.append(_table([axis, "runs", "successes", "rate", "Wilson 95 % CI"], [
             [r["value"], r["runs"], r["successes"], _pct(r["rate"]),
              f"[{_pct(r['lo'])}, {_pct(r['hi'])}]"] for r in rows]))
-    xte = xte_table(df)
     if xte:
         parts.append("<h2>Barycentre RMS cross-track error by number of vehicles</h2>")
         parts.append(_table(["n_vehicles", "runs", "mean (m)", "t 95 % CI (m)"], [
@@ -285,23 +218,11 @@ def render_sweep_summary(df, axes: list[str], figures: dict[str, Path], sweep_to
         cap = CAPTIONS.get(name.split("_")[0] if name.startswith("success") else name, name)
         parts.append(f'<figure id="fig-{esc(name)}"><img src="{uri}" alt="{esc(name)}">'
                      f"<figcaption><b>{esc(name)}</b>: {esc(cap)}.</figcaption></figure>")
-    if n - ok and "error" in df.columns:
-        bad = df[df["status"] != "ok"]
+    if failed:
         parts.append("<h2>Failed runs</h2>")
-        parts.append(_table(["run_id", "error"],
-                            [[r.run_id, r.error] for r in bad.head(50).itertuples()]))
+        parts.append(_table(["run_id", "error"], [[rid, err] for rid, err in failed]))
     parts += ["<h2>Sweep file</h2>", f"<pre>{esc(sweep_toml)}</pre>", "</body></html>", ""]
     return "\n".join(parts)
-
-
-def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
-                        title: str = "usvswarm sweep") -> Path:
-    """Write ``out_dir/figures/*.png`` and the self-contained ``out_dir/summary.html``."""
-    from usvswarm.fileio import write_text
-
-    figures = make_sweep_figures(df, list(axes), out_dir)
-    page = render_sweep_summary(df, list(axes), figures, sweep_toml, title)
-    return write_text(Path(out_dir) / "summary.html", page)
 
 
 __all__ = [
@@ -310,7 +231,4 @@ __all__ = [
     "plot_success_vs_axis",
     "plot_xte_vs_n",
     "render_sweep_summary",
-    "success_table",
-    "write_sweep_summary",
-    "xte_table",
 ]

@@ -1,0 +1,234 @@
+"""Running a sweep on Dask: the loopback local cluster (or a given scheduler / client),
+submitting the runs, journaling their rows as they finish, and the ``usvswarm sweep`` CLI."""
+
+from __future__ import annotations
+
+import os
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from usvswarm.errors import ScenarioError
+from usvswarm.sweep.journal import (
+    Journal,
+    RunStatus,
+    folder_lock,
+    load_runs,
+    prepare_sweep_dir,
+    row_status,
+    sweep_fingerprint,
+    write_parquet,
+    write_run_scenarios,
+)
+from usvswarm.sweep.spec import (
+    SweepSpec,
+    dump_spec,
+    load_base_scenario,
+    load_example_sweep,
+    load_sweep,
+    plan_runs,
+)
+from usvswarm.sweep.worker import BASE_COLUMNS, STATUS_COLUMNS, execute_run, make_row
+
+DEFAULT_SWEEP_OUT = "usvswarm-sweep"
+#: ``runs.parquet`` is rewritten after this many finished runs (and at the end).
+PARQUET_EVERY = 10
+
+
+@dataclass
+class SweepResult:
+    """What :func:`run_sweep` did: the folder, the number of runs and the outcome counts."""
+
+    out_dir: Path
+    n_runs: int
+    n_submitted: int
+    n_ok: int
+    n_error: int
+    n_success: int
+    summary_html: Path | None
+    wall_time_s: float
+
+
+def default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def local_cluster(n_workers: int | None = None):
+    """Loopback-only LocalCluster: one single-threaded worker process per core."""
+    import logging
+    import warnings
+
+    from distributed import LocalCluster
+
+    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    with warnings.catch_warnings():
+        # the scheduler's health/metrics HTTP server moves off 8787 if another cluster has it
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+        return LocalCluster(n_workers=n_workers or default_workers(), threads_per_worker=1,
+                            processes=True, host="127.0.0.1", dashboard_address=None,
+                            silence_logs=logging.ERROR, env=env)
+
+
+def _progress_bar(total: int, initial: int, enabled: bool, name: str):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="run", desc=f"sweep {name}", dynamic_ncols=True)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: str | Path = DEFAULT_SWEEP_OUT,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    client=None,
+    resume: bool = False,
+    progress: bool = False,
+    run_fn: Callable | None = None,
+    summary: bool = True,
+    parquet_every: int = PARQUET_EVERY,
+) -> SweepResult:
+    """Run (or resume) a sweep on Dask and write the results folder.
+
+    ``client``: an existing ``distributed.Client``; else ``scheduler`` (an address, used with
+    ``Client(address)``); else a loopback :func:`local_cluster` of ``workers`` processes.
+    ``run_fn(scenario) -> metrics dict`` (``run_fn(scenario, run_dir)`` with ``[run] figures``)
+    replaces the pipeline, e.g. in tests; it must be picklable to the workers.
+    """
+    t_start = time.perf_counter()
+    if workers is not None and workers < 1:
+        raise ScenarioError(f"--workers {workers}: must be >= 1")
+    base = load_base_scenario(spec)
+    runs = plan_runs(spec, base)
+    out = Path(out_dir)
+    info = sweep_fingerprint(spec, base, runs)
+    with folder_lock(out):
+        return _run_locked(spec, out, runs, info, t_start, workers=workers, scheduler=scheduler,
+                           client=client, resume=resume, progress=progress, run_fn=run_fn,
+                           summary=summary, parquet_every=parquet_every)
+
+
+def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, resume, progress,
+                run_fn, summary, parquet_every) -> SweepResult:
+    existing = prepare_sweep_dir(out, info, spec, resume)
+    write_run_scenarios(out, runs)
+    known = {r.run_id for r in runs}
+    existing = [r for r in existing if r["run_id"] in known]
+    columns = list(BASE_COLUMNS) + list(runs[0].axis_columns()) + list(STATUS_COLUMNS)
+    journal = Journal(out / "runs.csv", existing, columns)
+    todo = [r for r in runs if r.run_id not in journal.run_ids]
+    if todo:
+        _submit_and_collect(todo, journal, out, spec, workers=workers, scheduler=scheduler,
+                            client=client, progress=progress, run_fn=run_fn,
+                            parquet_every=parquet_every)
+    write_parquet(journal.path, out / "runs.parquet")
+    summary_path = None
+    if summary:
+        from usvswarm.sweep.summary import write_sweep_summary
+
+        summary_path = write_sweep_summary(out, load_runs(journal.path), spec.axis_names,
+                                           dump_spec(spec), title=f"usvswarm sweep: {spec.name}")
+    counts = journal.counts()
+    return SweepResult(out, len(runs), len(todo), counts[RunStatus.OK], counts[RunStatus.ERROR],
+                       journal.n_success(), summary_path, time.perf_counter() - t_start)
+
+
+def _connect(client, scheduler, workers):
+    """(client, the client we opened or None, the cluster we started or None)."""
+    from distributed import Client
+
+    if client is not None:
+        return client, None, None
+    if scheduler:
+        try:
+            client = Client(scheduler)
+        except OSError as exc:
+            raise ScenarioError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        return client, client, None
+    cluster = local_cluster(workers)
+    client = Client(cluster)
+    return client, client, cluster
+
+
+def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client, progress,
+                        run_fn, parquet_every) -> None:
+    from distributed import as_completed
+
+    client, own_client, own_cluster = _connect(client, scheduler, workers)
+    counts = journal.counts()
+    bar = _progress_bar(len(journal.rows) + len(todo), len(journal.rows), progress, spec.name)
+    token = uuid.uuid4().hex[:8]
+    try:
+        futures = {}
+        for run in todo:
+            run_dir = str((out / "runs" / run.run_id).resolve()) if spec.run.figures else None
+            fut = client.submit(execute_run, run, run_fn, run_dir, pure=False,
+                                key=f"usvswarm-sweep-{run.run_id}-{token}")
+            futures[fut.key] = (fut, run)
+        since_parquet = 0
+        for fut in as_completed([f for f, _ in futures.values()]):
+            run = futures.pop(fut.key)[1]
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after retries
+                row = make_row(run, None, float("nan"), f"{type(exc).__name__}: {exc}")
+            fut.release()
+            journal.append(row)
+            counts[row_status(row)] += 1
+            since_parquet += 1
+            if since_parquet >= parquet_every:
+                write_parquet(journal.path, out / "runs.parquet")
+                since_parquet = 0
+            if bar is not None:
+                bar.set_postfix(done=counts[RunStatus.OK], failed=counts[RunStatus.ERROR],
+                                refresh=False)
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        if own_client is not None:
+            own_client.close()
+        if own_cluster is not None:
+            own_cluster.close()
+
+
+def run_sweep_cli(args) -> int:
+    """``usvswarm sweep``: parse the arguments, run the sweep, print one summary line."""
+    import sys
+
+    if args.example and args.sweep:
+        raise ScenarioError("give SWEEP.toml or --example, not both")
+    if not args.example and not args.sweep:
+        raise ScenarioError("give SWEEP.toml or --example")
+    if args.workers is not None and args.scheduler:
+        raise ScenarioError("--workers applies to the local cluster; not with --scheduler")
+    spec = load_example_sweep() if args.example else load_sweep(args.sweep)
+    out = Path(args.out) if args.out else Path(DEFAULT_SWEEP_OUT)
+    progress = not getattr(args, "no_progress", False) and sys.stderr.isatty()
+    res = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
+                    resume=bool(args.resume), progress=progress)
+    total = res.n_ok + res.n_error
+    rate = f"{res.n_success / total:.0%}" if total else "n/a"
+    print(f"sweep {spec.name}: {res.n_runs} runs ({res.n_submitted} run now, {res.n_ok} ok, "
+          f"{res.n_error} errors), success {rate}, {res.wall_time_s:.1f} s wall "
+          f"-> {res.out_dir}/summary.html")
+    return 0
+
+
+__all__ = [
+    "DEFAULT_SWEEP_OUT",
+    "PARQUET_EVERY",
+    "SweepResult",
+    "default_workers",
+    "local_cluster",
+    "run_sweep",
+    "run_sweep_cli",
+]

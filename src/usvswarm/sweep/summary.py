@@ -1,0 +1,36 @@
+"""The end of a sweep: ``DIR/figures/*.png`` and the self-contained ``DIR/summary.html``.
+
+The numbers come from :mod:`usvswarm.sweep.stats`; :mod:`usvswarm.viz.sweep_figures` draws
+and prints them (it never imports the sweep).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from usvswarm.sweep import stats
+
+
+def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
+                        title: str = "usvswarm sweep") -> Path:
+    """Write ``out_dir/figures/*.png`` and the self-contained ``out_dir/summary.html`` of the
+    rows ``df`` (:func:`usvswarm.sweep.load_runs`) swept over ``axes``."""
+    from usvswarm.fileio import write_text
+    from usvswarm.viz.sweep_figures import make_sweep_figures, render_sweep_summary
+
+    axes = list(axes)
+    tables = {a: stats.success_table(df, a) for a in axes}
+    # an axis with a single value is a constant of the sweep: tabled, not plotted
+    plotted = [a for a in axes if len(tables[a]) > 1]
+    success_figs = {a: tables[a] for a in plotted}
+    if not plotted:
+        success_figs = {"_all": stats.success_table(df.assign(_all="all runs"), "_all")}
+    group, groups = stats.distribution_groups(df, plotted)
+    xte = stats.xte_table(df)
+    figures = make_sweep_figures(success_figs, groups, group, xte, out_dir)
+    page = render_sweep_summary(stats.overview(df), tables, xte, stats.failed_runs(df), figures,
+                                sweep_toml, title)
+    return write_text(Path(out_dir) / "summary.html", page)
+
+
+__all__ = ["write_sweep_summary"]
