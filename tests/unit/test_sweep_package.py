@@ -157,3 +157,28 @@ current_aware = true
                                              "current_direction_deg": 90.0}, seed=1))
     assert c is not a and c.grid is a.grid  # another route search, the same map
     assert worker._cached_grid.cache_info().misses == 1
+
+
+def test_a_plan_that_fails_is_each_runs_error():
+    import tomllib
+
+    from usvswarm.scenario import scenario_from_dict
+    from usvswarm.sweep import SweepRun, execute_run
+    from usvswarm.sweep.worker import plan_task
+
+    base = scenario_from_dict(tomllib.loads("""
+[map]
+source = "open-water"
+resolution_m = 2.0
+size_px = [40, 40]
+[planner]
+start_m = [10.0, 10.0]
+goal_m = [10.5, 10.5]
+safety_m = 0.0
+"""), "t.toml")
+    plan = plan_task(base)
+    assert isinstance(plan, Exception) and "same cell" in str(plan)
+    run = SweepRun("r0000", 0, (("n_vehicles", 2),), 0, 1, apply_axes(base, {"n_vehicles": 2}, 1))
+    row = execute_run(run, None, None, plan)
+    assert row["status"] is RunStatus.ERROR and row["success"] is False
+    assert row["error"] == f"{type(plan).__name__}: {plan}"

@@ -56,6 +56,9 @@ def test_real_sweep_matches_direct_runs(tmp_path):
     df = load_runs(out / "runs.csv").set_index("run_id")
     assert len(df) == 4 and (df.status == "ok").all(), df.get("error")
     assert (out / "runs.parquet").exists() and (out / "summary.html").exists()
+    # each run's whole wall time and its simulation's, side by side
+    assert {"wall_time_s", "sim_wall_time_s", "plan_wall_time_s"} <= set(df.columns)
+    assert ((df.sim_wall_time_s > 0) & (df.sim_wall_time_s <= df.wall_time_s)).all()
 
     runs = plan_runs(load_sweep(sweep))
     seeds = {r.seed for r in runs}

@@ -30,7 +30,15 @@ from usvswarm.sweep.spec import (
     load_sweep,
     plan_runs,
 )
-from usvswarm.sweep.worker import BASE_COLUMNS, STATUS_COLUMNS, execute_run, make_row
+from usvswarm.sweep.worker import (
+    BASE_COLUMNS,
+    STATUS_COLUMNS,
+    execute_run,
+    make_row,
+    plan_task,
+    planning_key,
+    warm_up,
+)
 
 DEFAULT_SWEEP_OUT = "usvswarm-sweep"
 #: ``runs.parquet`` is rewritten after this many finished runs (and at the end).
@@ -119,7 +127,6 @@ def run_sweep(
 def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, resume, progress,
                 run_fn, summary, parquet_every) -> SweepResult:
     existing = prepare_sweep_dir(out, info, spec, resume)
-    write_run_scenarios(out, runs)
     known = {r.run_id for r in runs}
     existing = [r for r in existing if r["run_id"] in known]
     columns = list(BASE_COLUMNS) + list(runs[0].axis_columns()) + list(STATUS_COLUMNS)
@@ -128,7 +135,10 @@ def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, r
     if todo:
         _submit_and_collect(todo, journal, out, spec, workers=workers, scheduler=scheduler,
                             client=client, progress=progress, run_fn=run_fn,
-                            parquet_every=parquet_every)
+                            parquet_every=parquet_every,
+                            while_running=lambda: write_run_scenarios(out, runs))
+    else:
+        write_run_scenarios(out, runs)
     write_parquet(journal.path, out / "runs.parquet")
     summary_path = None
     if summary:
@@ -158,8 +168,31 @@ def _connect(client, scheduler, workers):
     return client, client, cluster
 
 
+def _submit_warm_up(client, todo, token: str) -> list:
+    """One :func:`warm_up` task pinned to each worker, ahead of everything else (a failure is
+    ignored: it shows again in the runs)."""
+    models = tuple(sorted({r.scenario.vehicle.model.name.lower() for r in todo}))
+    return [client.submit(warm_up, models, workers=[addr], allow_other_workers=False,
+                          pure=False, priority=100, key=f"usvswarm-warm-up-{i}-{token}")
+            for i, addr in enumerate(client.scheduler_info()["workers"])]
+
+
+def _submit_plans(client, todo, token: str) -> dict:
+    """One plan task per distinct planning inputs of ``todo``: {planning key: future}."""
+    plans: dict = {}
+    for run in todo:
+        key = planning_key(run.scenario)
+        if key not in plans:
+            plans[key] = client.submit(plan_task, run.scenario, pure=False, priority=10,
+                                       key=f"usvswarm-plan-{len(plans)}-{token}")
+    return plans
+
+
 def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client, progress,
-                        run_fn, parquet_every) -> None:
+                        run_fn, parquet_every, while_running: Callable[[], None]) -> None:
+    """Submit the runs, then (``while_running``, e.g. writing files) journal their rows as
+    they finish. With the default pipeline the workers are warmed up first and each
+    distinct plan is computed once, in its own task."""
     from distributed import as_completed
 
     client, own_client, own_cluster = _connect(client, scheduler, workers)
@@ -167,12 +200,20 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
     bar = _progress_bar(len(journal.rows) + len(todo), len(journal.rows), progress, spec.name)
     token = uuid.uuid4().hex[:8]
     try:
+        plans: dict = {}
+        warm: list = []
+        if run_fn is None:
+            warm = _submit_warm_up(client, todo, token)
+            plans = _submit_plans(client, todo, token)
         futures = {}
         for run in todo:
             run_dir = str((out / "runs" / run.run_id).resolve()) if spec.run.figures else None
-            fut = client.submit(execute_run, run, run_fn, run_dir, pure=False,
+            plan = plans.get(planning_key(run.scenario)) if plans else None
+            fut = client.submit(execute_run, run, run_fn, run_dir, plan, pure=False,
                                 key=f"usvswarm-sweep-{run.run_id}-{token}")
             futures[fut.key] = (fut, run)
+        del plans  # the plans are released with their last run
+        while_running()
         since_parquet = 0
         for fut in as_completed([f for f, _ in futures.values()]):
             run = futures.pop(fut.key)[1]
@@ -191,6 +232,8 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
                 bar.set_postfix(done=counts[RunStatus.OK], failed=counts[RunStatus.ERROR],
                                 refresh=False)
                 bar.update(1)
+        for f in warm:  # held until now: a released task would be cancelled before it ran
+            f.release()
     finally:
         if bar is not None:
             bar.close()

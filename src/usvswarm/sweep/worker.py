@@ -1,9 +1,12 @@
-"""What a Dask worker does for one run: the cached plan, the pipeline, and the run's row.
+"""What a Dask worker does for one run: the plan, the pipeline, and the run's row.
 
-The plan (A*, waypoints, smooth path) is cached per worker process on the planning inputs
-(map, endpoints, safety, path options, and the current when the planner uses it), and the
-map itself on the map inputs, so the seeds and swarm axes of one route share one A* search
-and the currents of one map share one map load.
+Plans: the runner computes each distinct plan once for the whole sweep (:func:`plan_task`,
+one Dask task per distinct planning inputs; the runs depending on it receive it), so
+planning is neither repeated per worker nor counted in a run's wall time. Without that
+(a custom caller), the plan (A*, waypoints, smooth path) is cached per worker process on the
+planning inputs (map, endpoints, safety, path options, and the current when the planner uses
+it), and the map itself on the map inputs. :func:`warm_up` loads a worker's imports and
+compiled kernels before its first run.
 """
 
 from __future__ import annotations
@@ -60,17 +63,55 @@ def cached_plan(sc):
     return _cached_plan(*_planning_key(sc))
 
 
-def run_pipeline(sc, run_dir: str | None = None) -> dict:
-    """The default run function: plan (cached) + simulate + metrics, as ``run_scenario``.
+def planning_key(sc) -> tuple:
+    """The planning inputs of a scenario: runs with equal keys share one plan."""
+    return _planning_key(sc)
 
-    ``plan_wall_time_s`` is the time this run spent getting its plan (near zero on a cache
-    hit). With ``run_dir`` the whole run folder is written by
+
+def plan_task(sc):
+    """The plan of ``sc`` (a Dask task), or the exception planning raised (the runs that
+    depend on it record it as their error)."""
+    try:
+        return cached_plan(sc)
+    except Exception as exc:  # noqa: BLE001 - becomes each dependent run's error row
+        return exc
+
+
+def warm_up(vehicle_models: tuple[str, ...] = ()) -> float:
+    """Load a worker's imports and compiled kernels (numba caches) before its first run: a
+    tiny open-water run per vehicle model. Returns the seconds it took."""
+    t0 = time.perf_counter()
+    _single_thread_numba()
+    from usvswarm import pipeline
+    from usvswarm.scenario import scenario_from_dict
+
+    for model in vehicle_models:
+        tiny = scenario_from_dict({
+            "map": {"source": "open-water", "resolution_m": 2.0, "size_px": [40, 40]},
+            "planner": {"start_m": [10.0, 10.0], "goal_m": [70.0, 30.0], "safety_m": 0.0},
+            "initial": {"n_vehicles": 2, "spacing_m": 8.0},
+            "vehicle": {"model": model},
+            "sim": {"t_max_s": 2.0},
+        }, "warm-up")
+        pipeline.run_scenario(tiny, ".", write=False)
+    return time.perf_counter() - t0
+
+
+def run_pipeline(sc, run_dir: str | None = None, plan=None) -> dict:
+    """The default run function: plan (given, else cached) + simulate + metrics, as
+    ``run_scenario``.
+
+    ``plan``: the run's plan (or the exception planning raised, re-raised here).
+    ``plan_wall_time_s`` is the time this run spent getting its plan (near zero when given
+    or cached). With ``run_dir`` the whole run folder is written by
     :func:`usvswarm.pipeline.run_scenario` (figures, report).
     """
     from usvswarm import pipeline
 
+    if isinstance(plan, BaseException):
+        raise plan
     t0 = time.perf_counter()
-    plan = cached_plan(sc)
+    plan = cached_plan(sc) if plan is None else plan
     t_plan = time.perf_counter() - t0
     if run_dir is not None:
         metrics = pipeline.run_scenario(sc, run_dir, overwrite=True, write=True,
@@ -157,13 +198,15 @@ def make_row(run, metrics: dict | None, wall_time_s: float, error: str = "") -> 
     return row
 
 
-def execute_run(run, run_fn: Callable | None = None, run_dir: str | None = None) -> dict:
+def execute_run(run, run_fn: Callable | None = None, run_dir: str | None = None,
+                plan=None) -> dict:
     """Run one sweep run and return its row; an exception becomes an error row (in a worker).
 
+    ``plan``: the run's plan for the default pipeline (see :func:`plan_task`).
     ``wall_time_s`` is the run's whole wall time in the worker (plan lookup, simulation,
     metrics, row); ``sim_wall_time_s`` (from the metrics) the simulation's alone."""
     _single_thread_numba()
-    fn = run_pipeline if run_fn is None else run_fn
+    fn = functools.partial(run_pipeline, plan=plan) if run_fn is None else run_fn
     t0 = time.perf_counter()
     try:
         metrics = fn(run.scenario) if run_dir is None else fn(run.scenario, run_dir)
@@ -182,5 +225,8 @@ __all__ = [
     "is_success",
     "make_row",
     "metric_columns",
+    "plan_task",
+    "planning_key",
     "run_pipeline",
+    "warm_up",
 ]
