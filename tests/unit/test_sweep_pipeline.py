@@ -46,7 +46,7 @@ WALL = {"wall_time_s", "plan_wall_time_s", "sim_wall_time_s"}
 def test_real_sweep_matches_direct_runs(tmp_path):
     from usvswarm.cli import main
     from usvswarm.pipeline import run_scenario
-    from usvswarm.sweep import flatten_metrics, load_runs, load_sweep, plan_runs
+    from usvswarm.sweep import load_runs, load_sweep, metric_columns, plan_runs
 
     (tmp_path / "tiny.toml").write_text(TINY)
     sweep = tmp_path / "sweep.toml"
@@ -56,12 +56,15 @@ def test_real_sweep_matches_direct_runs(tmp_path):
     df = load_runs(out / "runs.csv").set_index("run_id")
     assert len(df) == 4 and (df.status == "ok").all(), df.get("error")
     assert (out / "runs.parquet").exists() and (out / "summary.html").exists()
+    # each run's whole wall time and its simulation's, side by side
+    assert {"wall_time_s", "sim_wall_time_s", "plan_wall_time_s"} <= set(df.columns)
+    assert ((df.sim_wall_time_s > 0) & (df.sim_wall_time_s <= df.wall_time_s)).all()
 
     runs = plan_runs(load_sweep(sweep))
     seeds = {r.seed for r in runs}
     assert len(seeds) == 2
     for run in (runs[0], runs[3]):
-        direct = flatten_metrics(run_scenario(run.scenario, tmp_path / "direct",
+        direct = metric_columns(run_scenario(run.scenario, tmp_path / "direct",
                                               write=False).metrics)
         row = df.loc[run.run_id]
         assert row.seed == run.seed == direct["seed"]
