@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from usvswarm.errors import PlanningError
+from usvswarm.params.planning import SAFETY_M_DEFAULT
 
 __all__ = [
     "MOVES_RC",
@@ -50,7 +51,7 @@ def move_lengths_m(resolution_m: float) -> np.ndarray:
     return np.where(diag, resolution_m * math.sqrt(2.0), resolution_m * 1.0)
 
 
-def traversable_mask(grid, safety_m: float = 72.0) -> np.ndarray:
+def traversable_mask(grid, safety_m: float = SAFETY_M_DEFAULT) -> np.ndarray:
     """(H, W) bool: water cells with ``clearance_m >= safety_m`` (the A* safety circle).
 
     >>> import numpy as np

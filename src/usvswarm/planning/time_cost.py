@@ -1,0 +1,204 @@
+"""A* on travel time with a current (seconds), on the padded flat grid.
+
+The per-move cost is ``length / Vg`` with the ground speed of the current triangle
+(:mod:`usvswarm.planning.cost`). The heuristic is the LP dual over the 8 moves (see
+:func:`free_space_vertices`): with lower bounds ``l_k`` on the cost of move ``k``, the
+cheapest free-space path to a displacement ``D`` costs at least ``max_w w.D`` over the
+polygon ``{w : w.v_k <= l_k}`` -- admissible and consistent (``h(p) <= l_k + h(q)``).
+
+* Uniform current: ``l_k`` is the exact cost of move ``k``, so ``h`` is the exact free-space
+  travel time.
+* Gridded current (a move uses the mean current of its two end cells): ``l_k = len_k /
+  (V + max_cells c.d_k)``, since ``Vg = c.d + sqrt(V^2 - |c_perp|^2) <= c.d + V`` and the
+  mean of two cells' ``c.d`` is at most the largest one: the distance over the largest
+  ground speed the current allows in each direction.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+
+import numba
+import numpy as np
+
+from usvswarm.planning.cost import MOVES_RC, move_directions_en, move_lengths_m
+from usvswarm.planning.heap import heap_grow, heap_pop, heap_push
+
+__all__ = [
+    "TimeHeuristic",
+    "astar_time_kernel",
+    "free_space_vertices",
+    "gridded_lower_costs",
+    "time_heuristic",
+]
+
+class TimeHeuristic(enum.IntEnum):
+    """Heuristic of the travel-time A* (the default is the tightest; the others exist to
+    measure what it saves)."""
+
+    LP_DUAL = 0  #: LP dual of per-direction lower move costs (see the module docstring)
+    EUCLIDEAN = 1  #: Euclidean distance / (V + max |c|)
+    NONE = 2  #: zero: Dijkstra
+
+
+#: Shrinks the heuristic by a relative 1e-12 so rounding never makes it inadmissible.
+_H_SHRINK = 1.0 - 1e-12
+
+
+@numba.njit(cache=True)
+def h_time(de, dn, hverts, hscale):
+    """Heuristic (s) for the displacement (de, dn) cells (east, north) to the goal: max over
+    LP-dual vertices of w.D, or hscale * |D| if there are no vertices."""
+    if hverts.shape[0] == 0:
+        return hscale * math.sqrt(de * de + dn * dn)
+    best = 0.0
+    for k in range(hverts.shape[0]):
+        v = hverts[k, 0] * de + hverts[k, 1] * dn
+        if v > best:
+            best = v
+    return best * hscale
+
+
+@numba.njit(cache=True)
+def astar_time_kernel(
+    free,
+    wp,
+    start,
+    goal,
+    drow,
+    dcol,
+    cost8,
+    dir8,
+    len8,
+    fu,
+    fv,
+    speed,
+    hverts,
+    hscale,
+    g,
+    parent,
+    stamp,
+    base,
+    heap,
+):
+    """A* on travel time. Uniform current: ``cost8`` (8,) per move (inf = impossible) and
+    empty ``fu``. Gridded current: ``fu``/``fv`` padded flat (east, north) m/s, the move uses
+    the mean current of its two end cells. Returns (found, g_goal s, expanded, heap)."""
+    gr, gc = goal // wp, goal % wp
+    offs = drow * wp + dcol
+    seen = base
+    closed = base + 1
+    field = fu.shape[0] > 0
+    v2 = speed * speed
+    stamp[start] = seen
+    g[start] = 0.0
+    parent[start] = start
+    h0 = h_time(gc - start % wp, start // wp - gr, hverts, hscale)
+    n = heap_push(heap, 0, h0, 0.0, start)
+    expanded = 0
+    while n > 0:
+        p = np.int64(heap[0, 2])
+        gp = heap[0, 1]
+        n = heap_pop(heap, n)
+        if stamp[p] == closed or gp > g[p]:
+            continue
+        stamp[p] = closed
+        expanded += 1
+        if p == goal:
+            return True, gp, expanded, heap
+        de0 = gc - p % wp
+        dn0 = p // wp - gr
+        for k in range(8):
+            q = p + offs[k]
+            if not free[q]:
+                continue
+            st = stamp[q]
+            if st == closed:
+                continue
+            if field:
+                cx = 0.5 * (fu[p] + fu[q])
+                cy = 0.5 * (fv[p] + fv[q])
+                cd = cx * dir8[k, 0] + cy * dir8[k, 1]
+                disc = v2 - (cx * cx + cy * cy) + cd * cd
+                if disc < 0.0:
+                    continue
+                vg = cd + math.sqrt(disc)
+                if vg <= 0.0:
+                    continue
+                w = len8[k] / vg
+            else:
+                w = cost8[k]
+                if not w < np.inf:
+                    continue
+            ng = gp + w
+            if st != seen or ng < g[q]:
+                stamp[q] = seen
+                g[q] = ng
+                parent[q] = p
+                if n == heap.shape[0]:
+                    heap = heap_grow(heap)
+                hq = h_time(de0 - dcol[k], dn0 + drow[k], hverts, hscale)
+                n = heap_push(heap, n, ng + hq, ng, q)
+    return False, np.inf, expanded, heap
+
+
+
+
+def free_space_vertices(cost8: np.ndarray) -> np.ndarray:
+    """Vertices w of the LP dual ``{w : w.v_k <= cost_k}`` over the 8 moves.
+
+    For a displacement D (east, north; cells) the cheapest free-space path costs
+    ``min sum n_k cost_k`` s.t. ``sum n_k v_k = D, n_k >= 0``, which by LP duality equals
+    ``max_w w.D`` over that polygon, i.e. the max over its vertices: an exact, consistent
+    heuristic for uniform per-move costs. Requires all 8 costs finite.
+    """
+    v = np.column_stack([MOVES_RC[:, 1], -MOVES_RC[:, 0]]).astype(float)
+    verts = []
+    for i in range(8):
+        for j in range(i + 1, 8):
+            a = np.array([v[i], v[j]])
+            if abs(np.linalg.det(a)) < 1e-12:
+                continue
+            w = np.linalg.solve(a, np.array([cost8[i], cost8[j]]))
+            if np.all(v @ w <= cost8 * (1 + 1e-12) + 1e-300):
+                verts.append(w)
+    return np.unique(np.round(np.array(verts), 15), axis=0)
+
+
+
+
+def gridded_lower_costs(u_e: np.ndarray, v_n: np.ndarray, speed_mps: float, res: float):
+    """(8,) lower bounds (s) on the cost of each move under a gridded current.
+
+    ``len_k / (V + max c.d_k)`` over the given (traversable) cells' currents; a direction
+    with no possible move anywhere (``V + max c.d_k <= 0``) gets ``len_k / (1e-3 V)``, any
+    finite value being a valid bound there.
+    """
+    d = move_directions_en()
+    u = np.asarray(u_e, float).ravel()
+    v = np.asarray(v_n, float).ravel()
+    if u.size == 0:
+        vmax = np.full(8, speed_mps)
+    else:
+        # c.d_k for the 8 directions from 8 reductions (d_k has components 0, +-1, +-1/sqrt2)
+        m_u, m_nu = float(u.max()), float(-u.min())
+        m_v, m_nv = float(v.max()), float(-v.min())
+        s = u + v
+        t = u - v
+        m_s, m_ns, m_t, m_nt = float(s.max()), float(-s.min()), float(t.max()), float(-t.min())
+        r = 1.0 / math.sqrt(2.0)
+        best = {(1, 0): m_u, (-1, 0): m_nu, (0, 1): m_v, (0, -1): m_nv,
+                (1, 1): r * m_s, (-1, -1): r * m_ns, (1, -1): r * m_t, (-1, 1): r * m_nt}
+        vmax = np.array([speed_mps + best[(int(np.sign(e)), int(np.sign(n)))] for e, n in d])
+    lengths = move_lengths_m(res)
+    return np.where(vmax > 0.0, lengths / np.maximum(vmax, 1e-300), lengths / (1e-3 * speed_mps))
+
+
+def time_heuristic(lower_costs: np.ndarray | None, scale_s_per_cell: float = 0.0):
+    """``(hverts, hscale)`` for :func:`h_time`: the LP-dual vertices of ``lower_costs``
+    (8,) s per move, or, with ``None``, no vertices and ``hscale`` s per cell of Euclidean
+    distance (0 gives Dijkstra)."""
+    if lower_costs is None:
+        return np.empty((0, 2)), float(scale_s_per_cell) * _H_SHRINK
+    return free_space_vertices(np.asarray(lower_costs, float)), _H_SHRINK
