@@ -24,8 +24,11 @@ Every planner solves the same queries on the same mask, in the same process:
   cost to 1e-9 on every query).
 
 Times are the sum over a map's queries, best of ``--repeats`` runs after a warm-up (numba
-compilation excluded); ratios are peer / ours measured in the same run (higher is better for
-us). The machine may be shared: compare ratios, not absolute times.
+compilation excluded), in this thread's CPU time by default (``--clock wall`` for wall
+time; all planners are single-threaded); ratios are peer / ours measured in the same run
+(higher is better for us). The machine may be shared: compare ratios, not absolute times.
+The column ``search`` is the front end's rule for the map: ``bucket`` A*, ``jps``, or
+``b>jps`` (bucket A* within a budget of expansions, then jump-point search).
 
 The second table times the travel-time A* with a current on the same maps and queries:
 a uniform current and a gridded one (a tidal stream with eddies), against the no-current
@@ -43,7 +46,7 @@ import numpy as np
 from scipy import ndimage
 
 from usvswarm.planning.astar import _astar, astar
-from usvswarm.planning.search_choice import mask_stats
+from usvswarm.planning.search_choice import LengthSearch, mask_stats
 from usvswarm.planning.time_cost import TimeHeuristic
 
 RES_M = 3.6
@@ -127,6 +130,18 @@ def _maze(n, rng):
     return trav
 
 
+def _one_island(n, rng):
+    """Open water with one round island (a quarter of the width across) off centre."""
+    rr, cc = np.ogrid[:n, :n]
+    r0, c0 = n * rng.uniform(0.4, 0.6, 2)
+    return (rr - r0) ** 2 + (cc - c0) ** 2 > (n / 8 + SAFETY_CELLS) ** 2
+
+
+def _coast_moorings(n, rng):
+    """A coast with a mooring field: the coast map plus 3x3 rocks on 0.5 % of the water."""
+    return _coast(n, rng) & _blobs(n, rng, 0.005, 3)
+
+
 FAMILIES = {
     "open": lambda n, rng: np.ones((n, n), bool),
     "rocks-0.5%": lambda n, rng: _blobs(n, rng, 0.005, 3),
@@ -137,7 +152,13 @@ FAMILIES = {
     "maze": _maze,
     "coast": _coast,
     "islands": _islands,
+    "one-island": _one_island,
+    "coast+moor": _coast_moorings,
 }
+SEARCH_NAMES = {LengthSearch.JPS: "jps", LengthSearch.OCTILE_ASTAR: "bucket",
+                LengthSearch.OCTILE_THEN_JPS: "b>jps"}
+CLOCKS = {"cpu": time.thread_time, "wall": time.perf_counter}
+_clock = time.thread_time
 
 
 def portsmouth_mask():
@@ -171,14 +192,27 @@ def queries(trav, rng, k):
     return [((int(s[0]), int(s[1])), (int(t[0]), int(t[1]))) for s, t in out[:k]]
 
 
-def best_of(repeats, fn):
-    """(min seconds, last result) of ``fn()`` over ``repeats`` runs."""
+def best_of(repeats, fn, *args, **kwargs):
+    """(min seconds, last result) of ``fn(*args, **kwargs)`` over ``repeats`` runs."""
     best, out = math.inf, None
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
+        t0 = _clock()
+        out = fn(*args, **kwargs)
+        best = min(best, _clock() - t0)
     return best, out
+
+
+def ours_all(trav, qs, **kw):
+    return [astar(trav, s, t, RES_M, **kw) for s, t in qs]
+
+
+def pyastar_all(pyastar2d, wts, qs):
+    return [pyastar2d.astar_path(wts, s, t, allow_diagonal=True) for s, t in qs]
+
+
+def skimage_all(route_through_array, cost_img, qs):
+    return [route_through_array(cost_img, s, t, fully_connected=True, geometric=True)
+            for s, t in qs]
 
 
 def gridded_current(trav, rng):
@@ -205,7 +239,11 @@ def main(argv=None):
                     help="time scikit-image (and check optimality against it), only check "
                          "optimality (one untimed run), or skip it")
     ap.add_argument("--no-current", action="store_true", help="skip the time-cost table")
+    ap.add_argument("--clock", choices=list(CLOCKS), default="cpu",
+                    help="cpu: this thread's CPU time (steadier on a shared machine); wall")
     args = ap.parse_args(argv)
+    global _clock
+    _clock = CLOCKS[args.clock]
 
     try:
         import pyastar2d
@@ -243,14 +281,13 @@ def main(argv=None):
     for fam, trav, qs, _ in cases:
         n = trav.shape[0]
         st = mask_stats(trav)
-        t_ours, outs = best_of(args.repeats, lambda: [astar(trav, s, t, RES_M) for s, t in qs])
-        row = (f"{fam:<12}{n:>6}{100 * (1 - trav.mean()):>7.1f}{st.choice_name():>8}"
+        t_ours, outs = best_of(args.repeats, ours_all, trav, qs)
+        row = (f"{fam:<12}{n:>6}{100 * (1 - trav.mean()):>7.1f}{SEARCH_NAMES[st.search]:>8}"
                f"{1e3 * t_ours:>9.2f}{sum(o.expanded for o in outs):>9}")
         if pyastar2d is not None:
             wts = np.where(trav, 1.0, np.inf).astype(np.float32)
-            [pyastar2d.astar_path(wts, s, t, allow_diagonal=True) for s, t in qs]  # warm-up
-            t_py, _ = best_of(args.repeats, lambda: [
-                pyastar2d.astar_path(wts, s, t, allow_diagonal=True) for s, t in qs])
+            pyastar_all(pyastar2d, wts, qs)  # warm-up
+            t_py, _ = best_of(args.repeats, pyastar_all, pyastar2d, wts, qs)
             worst = min(worst, t_py / t_ours)
             row += f"{1e3 * t_py:>11.2f}{t_py / t_ours:>7.2f}"
         else:
@@ -259,9 +296,7 @@ def main(argv=None):
         if route_through_array is not None:
             cost_img = np.where(trav, 1.0, 1e9)
             rep = 1 if (args.skimage == "check" or n > 1000) else max(1, args.repeats // 2)
-            t_sk, sk = best_of(rep, lambda: [
-                route_through_array(cost_img, s, t, fully_connected=True, geometric=True)
-                for s, t in qs])
+            t_sk, sk = best_of(rep, skimage_all, route_through_array, cost_img, qs)
             ok = all(abs(c * RES_M - o.cost) <= 1e-9 * max(1.0, o.cost)
                      for (_, c), o in zip(sk, outs))
             all_optimal &= ok
@@ -287,9 +322,9 @@ def main(argv=None):
         field = gridded_current(trav, rng)
         kw_g = dict(current_field=field, speed_mps=SPEED_MPS)
         rep = max(1, args.repeats // 2)
-        t_len, _ = best_of(rep, lambda: [astar(trav, s, t, RES_M) for s, t in qs])
-        t_u, _ = best_of(rep, lambda: [astar(trav, s, t, RES_M, **kw_u) for s, t in qs])
-        t_g, _ = best_of(rep, lambda: [astar(trav, s, t, RES_M, **kw_g) for s, t in qs])
+        t_len, _ = best_of(rep, ours_all, trav, qs)
+        t_u, _ = best_of(rep, ours_all, trav, qs, **kw_u)
+        t_g, _ = best_of(rep, ours_all, trav, qs, **kw_g)
         exp_u, exp_g = [], []
         for hk in (TimeHeuristic.LP_DUAL, TimeHeuristic.EUCLIDEAN, TimeHeuristic.NONE):
             ru = [_astar(trav, s, t, RES_M, heuristic=hk, **kw_u) for s, t in qs]

@@ -1,8 +1,10 @@
-"""Optimality of the constrained A* against scipy's Dijkstra on the same graph."""
+"""Optimality of the constrained A* against scipy's Dijkstra on the same graph: every length
+search (jump points, bucket A*, bucket A* handing over), the selection rule, the currents."""
 
 from __future__ import annotations
 
 import math
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -12,7 +14,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from usvswarm.errors import NoPathError
-from usvswarm.planning.astar import astar
+from usvswarm.planning.astar import _astar, astar
+from usvswarm.planning.search_choice import LengthSearch, mask_stats
 from usvswarm.planning.waypoints import prune_waypoints, segment_visible
 
 # (d_row, d_col): written out independently of the package
@@ -198,3 +201,73 @@ def test_pruned_waypoints_are_visible(case):
         # collision-free, except a diagonal squeeze between two blocked cells (one A* move)
         squeeze = (np.abs(a - b) == 1).all() and not trav[a[0], b[1]] and not trav[b[0], a[1]]
         assert segment_visible(trav, a, b) or squeeze
+
+
+# ---------------------------------------------------------------------------------------
+# every length search, the budget hand-over and the selection rule
+# ---------------------------------------------------------------------------------------
+@st.composite
+def wall_maps(draw, max_size=48):
+    """Long straight walls with gaps (coast- and maze-like: long blocked runs) plus noise."""
+    h = draw(st.integers(16, max_size))
+    w = draw(st.integers(16, max_size))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    trav = rng.random((h, w)) >= draw(st.sampled_from([0.0, 0.02, 0.1]))
+    for _ in range(draw(st.integers(1, 6))):
+        if rng.random() < 0.5:
+            r = rng.integers(0, h)
+            trav[r, :] = False
+            g = rng.integers(0, w - 2)
+            trav[r, g : g + rng.integers(1, 4)] = True
+        else:
+            c = rng.integers(0, w)
+            trav[:, c] = False
+            g = rng.integers(0, h - 2)
+            trav[g : g + rng.integers(1, 4), c] = True
+    free = np.argwhere(trav)
+    if len(free) < 2:
+        trav[0, 0] = trav[-1, -1] = True
+        free = np.argwhere(trav)
+    i, j = rng.choice(len(free), 2, replace=False)
+    return trav, tuple(free[i]), tuple(free[j])
+
+
+def _run_search(trav, s, t, search):
+    ref = reference_cost(trav, s, t, 1.0)
+    if not np.isfinite(ref):
+        with pytest.raises(NoPathError):
+            _astar(trav, s, t, 1.0, search=search)
+        return None
+    out = _astar(trav, s, t, 1.0, search=search)
+    assert out.cost == pytest.approx(ref, rel=1e-9, abs=1e-12)
+    check_path(out, trav, s, t, 1.0)
+    return out
+
+
+@SETTINGS
+@given(st.one_of(maps(), wall_maps()), st.sampled_from(list(LengthSearch)))
+def test_every_length_search_equals_dijkstra(case, search):
+    trav, s, t = case
+    _run_search(trav, s, t, search)
+
+
+@SETTINGS
+@given(st.one_of(maps(), wall_maps()), st.integers(0, 5))
+def test_budget_handover_equals_dijkstra(case, budget):
+    """The bucket A* out of budget after 0-5 expansions hands over to jump-point search."""
+    trav, s, t = case
+    with mock.patch("usvswarm.planning.astar.bucket_budget", lambda _: budget):
+        _run_search(trav, s, t, LengthSearch.OCTILE_THEN_JPS)
+
+
+@SETTINGS
+@given(st.one_of(maps(), wall_maps()))
+def test_selected_search_equals_dijkstra_and_matches_the_rule(case):
+    trav, s, t = case
+    stats = mask_stats(trav)
+    long_share = stats.long_run_share
+    assert 0.0 <= long_share <= 1.0 and 0.0 <= stats.blocked_fraction <= 1.0
+    expect = (LengthSearch.OCTILE_THEN_JPS if stats.blocked_fraction > 0 and long_share >= 0.25
+              else LengthSearch.OCTILE_ASTAR)
+    assert stats.search == expect
+    _run(trav, s, t, 1.0)

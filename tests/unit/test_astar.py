@@ -321,3 +321,47 @@ def test_free_space_heuristic_is_exact_and_consistent(c_en):
     kw = {"current_en": c_en, "speed_mps": 1.0}
     res = astar(mask, (15, 0), (3, 12), 2.0, **kw)
     assert res.cost == pytest.approx(h(12, 12), rel=1e-9)
+
+
+def test_mask_stats_analytic_cases():
+    from usvswarm.planning.search_choice import LengthSearch, mask_stats
+
+    open_water = np.ones((100, 120), bool)
+    st = mask_stats(open_water)
+    assert st.blocked_fraction == 0.0 and st.long_run_share == 0.0
+    assert st.search == LengthSearch.OCTILE_ASTAR
+    rocks = np.ones((100, 120), bool)
+    rocks[::10, ::10] = False  # single-cell rocks: short runs only
+    st = mask_stats(rocks)
+    assert st.long_run_share == 0.0 and st.search == LengthSearch.OCTILE_ASTAR
+    wall = np.ones((100, 120), bool)
+    wall[:, 50:60] = False  # a wall 10 wide across the map: every row run is 10 < 16 cells,
+    st = mask_stats(wall)  # every column run is 100 cells
+    rows = np.unique(np.linspace(0, 99, 64).astype(int))
+    cols = np.unique(np.linspace(0, 119, 64).astype(int))
+    n_long = 100 * np.count_nonzero((cols >= 50) & (cols < 60))
+    n_short = 10 * rows.size
+    assert st.blocked_fraction == pytest.approx((n_long + n_short) / (rows.size * 120 + cols.size * 100))
+    assert st.long_run_share == pytest.approx(n_long / (n_long + n_short))
+    assert st.search == LengthSearch.OCTILE_THEN_JPS
+
+
+def test_gridded_lower_costs_bound_every_move():
+    """The per-direction lower bounds of the gridded heuristic are below every move's cost."""
+    from usvswarm.planning.cost import MOVES_RC, move_directions_en, move_lengths_m
+    from usvswarm.planning.time_cost import gridded_lower_costs
+
+    rng = np.random.default_rng(3)
+    u, v = rng.uniform(-0.8, 0.8, (2, 30, 30))
+    lower = gridded_lower_costs(u, v, 1.0, 3.6)
+    d8, l8 = move_directions_en(), move_lengths_m(3.6)
+    for k, (dr, dc) in enumerate(MOVES_RC):
+        a = (slice(max(0, -dr), 30 - max(0, dr)), slice(max(0, -dc), 30 - max(0, dc)))
+        b = (slice(max(0, dr), 30 + min(0, dr)), slice(max(0, dc), 30 + min(0, dc)))
+        cx, cy = 0.5 * (u[a] + u[b]), 0.5 * (v[a] + v[b])
+        cd = cx * d8[k, 0] + cy * d8[k, 1]
+        disc = 1.0 - (cx**2 + cy**2) + cd**2
+        ok = disc >= 0
+        vg = cd[ok] + np.sqrt(disc[ok])
+        cost = l8[k] / vg[vg > 0]
+        assert cost.min() >= lower[k] * (1 - 1e-12)

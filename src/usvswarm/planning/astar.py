@@ -37,7 +37,7 @@ from usvswarm.planning.cost import (
 from usvswarm.planning.flatgrid import WS_LOCK, pad_flat, pad_flat_float, trace, workspace
 from usvswarm.planning.jps import jps_kernel
 from usvswarm.planning.octile_astar import octile_astar_kernel
-from usvswarm.planning.search_choice import LengthSearch, MaskStats, mask_stats
+from usvswarm.planning.search_choice import LengthSearch, MaskStats, bucket_budget, mask_stats
 from usvswarm.planning.time_cost import (
     TimeHeuristic,
     astar_time_kernel,
@@ -59,6 +59,8 @@ __all__ = [
 SQRT2 = math.sqrt(2.0)
 _DROW = np.ascontiguousarray(MOVES_RC[:, 0])
 _DCOL = np.ascontiguousarray(MOVES_RC[:, 1])
+
+_BUCKETS_PER_MOVE = 1e6  # time-cost heap keys: buckets per cheapest move (merges rounding ties)
 
 # names of the pre-split module kept importable (tests of private names)
 _free_space_vertices = free_space_vertices
@@ -88,7 +90,8 @@ class AStarResult:
         cells: (K, 2) int64 ``[row, col]`` from start to goal (8-neighbours in sequence).
         cost: path length (m) or travel time (s), see ``cost_unit``.
         cost_unit: :class:`CostUnit` (a ``str`` enum: equal to ``"m"`` or ``"s"``).
-        expanded: number of nodes expanded (jump points for jump-point search).
+        expanded: nodes expanded (jump points for jump-point search; the sum of both searches
+            when the bucket A* spent its budget and handed over).
     """
 
     cells: np.ndarray
@@ -270,14 +273,9 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
     with WS_LOCK:
         ws = workspace(free.shape[0])
         base = ws.next_base()
-        if q.model == CostModel.LENGTH and search == LengthSearch.JPS:
-            found, gcost, expanded, ws.heap = jps_kernel(
-                free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap
-            )
-        elif q.model == CostModel.LENGTH:
-            found, gcost, expanded, ws.pool = octile_astar_kernel(
-                free, wp, start, goal, ws.g.view(np.int64), ws.parent, ws.stamp, base, ws.pool
-            )
+        if q.model == CostModel.LENGTH:
+            found, gcost, expanded = _length_search(free, wp, start, goal, s, t, search, ws,
+                                                    base)
         else:
             found, gcost, expanded, ws.heap = _time_search(free, wp, start, goal, q, res, ws,
                                                            base, heuristic)
@@ -297,6 +295,27 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
     return AStarResult(cells, float(cost), q.unit, int(expanded))
 
 
+def _length_search(free, wp, start, goal, s, t, search: LengthSearch, ws, base):
+    """Run the length search ``search`` on a held workspace: (found, g cells, expanded)."""
+    if search != LengthSearch.JPS:
+        if search == LengthSearch.OCTILE_THEN_JPS:
+            dr, dc = abs(s[0] - t[0]), abs(s[1] - t[1])
+            budget = bucket_budget(max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc))
+        else:
+            budget = -1
+        status, gcost, expanded, ws.pool = octile_astar_kernel(
+            free, wp, start, goal, ws.g.view(np.int64), ws.parent, ws.stamp, base, ws.pool,
+            budget,
+        )
+        if status >= 0:
+            return status == 1, gcost, expanded
+        base = ws.next_base()  # budget spent: jump-point search from scratch
+    found, gcost, expanded_jps, ws.heap = jps_kernel(
+        free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap
+    )
+    return found, gcost, expanded_jps + (expanded if search != LengthSearch.JPS else 0)
+
+
 def _time_search(free, wp, start, goal, q: _Query, res, ws, base, heuristic):
     """Run the travel-time A* of a current query on a held workspace."""
     dir8 = move_directions_en()
@@ -314,7 +333,6 @@ def _time_search(free, wp, start, goal, q: _Query, res, ws, base, heuristic):
         else:
             hverts, hscale = time_heuristic(cost8)
     else:
-        cost8 = np.zeros(8)
         fu = pad_flat_float(q.u_e)
         fv = pad_flat_float(q.v_n)
         if heuristic == TimeHeuristic.LP_DUAL:
@@ -325,9 +343,15 @@ def _time_search(free, wp, start, goal, q: _Query, res, ws, base, heuristic):
             hverts, hscale = time_heuristic(None, res / (q.speed + q.mask_speed_max))
         else:
             hverts, hscale = time_heuristic(None, 0.0)
+        cost8 = np.zeros(8)
+    # buckets of 1/16 of the cheapest move any current allows
+    if q.model == CostModel.UNIFORM_CURRENT:
+        min_cost = float(cost8.min())
+    else:
+        min_cost = res / (q.speed + q.mask_speed_max)
     return astar_time_kernel(
         free, wp, start, goal, _DROW, _DCOL, cost8, dir8, len8, fu, fv, q.speed, hverts, hscale,
-        ws.g, ws.parent, ws.stamp, base, ws.heap,
+        _BUCKETS_PER_MOVE / min_cost, ws.g, ws.parent, ws.stamp, base, ws.heap,
     )
 
 

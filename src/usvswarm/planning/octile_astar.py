@@ -46,13 +46,14 @@ def _grow(pool):
 
 
 @numba.njit(cache=True)
-def octile_astar_kernel(free, wp, start, goal, gcode, parent, stamp, base, pool):
+def octile_astar_kernel(free, wp, start, goal, gcode, parent, stamp, base, pool, budget):
     """Label-correcting A* over the 8 moves with a bucket queue (see the module docstring).
 
     ``gcode`` (int64 view of the g buffer) holds packed move counts; ``pool`` (M, 2) int64
     rows ``[node, next]`` hold the bucket lists (grown when full). ``stamp`` is ``base``
-    for an open node, ``base + 1`` once expanded with its current ``g``. Returns (found,
-    g_goal cells-units, expanded, pool).
+    for an open node, ``base + 1`` once expanded with its current ``g``. The search gives
+    up after ``budget`` expansions (< 0: no limit). Returns (status, g_goal cells-units,
+    expanded, pool) with status 1 found, 0 no path, -1 budget spent.
     """
     gr, gc = goal // wp, goal % wp
     seen = base
@@ -113,6 +114,8 @@ def octile_astar_kernel(free, wp, start, goal, gcode, parent, stamp, base, pool)
         fp = (a + max(hr, hc) - hd) + (b + hd) * SQRT2
         if np.int64(fp * _INV_WIDTH) != cur or fp >= g_goal:
             continue  # stale (its g improved into an earlier bucket) or useless
+        if expanded == budget:
+            return -1, np.inf, expanded, pool
         stamp[p] = closed
         expanded += 1
         for k in range(8):
@@ -155,5 +158,5 @@ def octile_astar_kernel(free, wp, start, goal, gcode, parent, stamp, base, pool)
             heads[slot] = e
             n_open += 1
     if g_goal < np.inf:
-        return True, g_goal, expanded, pool
-    return False, np.inf, expanded, pool
+        return 1, g_goal, expanded, pool
+    return 0, np.inf, expanded, pool

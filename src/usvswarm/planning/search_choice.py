@@ -25,20 +25,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LengthSearch", "MaskStats", "mask_stats"]
+__all__ = ["LengthSearch", "MaskStats", "bucket_budget", "mask_stats"]
 
 #: A blocked run at least this long (cells) counts as a long obstacle.
 LONG_RUN_CELLS = 16
 #: Jump-point search when at least this share of the blocked cells is in long runs.
 LONG_RUN_SHARE_JPS = 0.25
+#: Expansions per cell of octile distance, and a base, of :func:`bucket_budget`.
+BUDGET_PER_CELL = 16
+BUDGET_BASE = 1024
 _SAMPLES = 64
 
 
 class LengthSearch(enum.IntEnum):
-    """The two exact searches of the length cost."""
+    """How the length cost is searched (every way gives the same optimum)."""
 
     JPS = 0  #: jump-point search (:mod:`usvswarm.planning.jps`)
     OCTILE_ASTAR = 1  #: bucket-queue A* (:mod:`usvswarm.planning.octile_astar`)
+    #: bucket A* with a budget of :func:`bucket_budget` expansions, then jump-point search
+    OCTILE_THEN_JPS = 2
 
 
 @dataclass(frozen=True)
@@ -58,8 +63,16 @@ class MaskStats:
     def search(self) -> LengthSearch:
         """The length search for this mask (see the module docstring)."""
         if self.blocked_fraction > 0.0 and self.long_run_share >= LONG_RUN_SHARE_JPS:
-            return LengthSearch.JPS
+            return LengthSearch.OCTILE_THEN_JPS
         return LengthSearch.OCTILE_ASTAR
+
+
+def bucket_budget(octile_cells: float) -> int:
+    """Expansions the bucket A* may spend before jump-point search takes over, for a query
+    whose octile distance is ``octile_cells``: :data:`BUDGET_PER_CELL` per cell plus
+    :data:`BUDGET_BASE`. A query that needs more floods a detour, where jump points win;
+    one that needs fewer is done before jump-point search would have crossed its map."""
+    return int(BUDGET_PER_CELL * octile_cells) + BUDGET_BASE
 
 
 def _runs(blocked: np.ndarray) -> tuple[int, int]:

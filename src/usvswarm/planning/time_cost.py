@@ -42,6 +42,12 @@ class TimeHeuristic(enum.IntEnum):
     NONE = 2  #: zero: Dijkstra
 
 
+#: An expanded node is reopened only if its g improves by more than a relative 1e-12 (the
+#: rounding of summed costs differs by order of summation).
+_REOPEN_REL = 1.0 - 1e-12
+#: The travel-time search stops when every open f is at least this share of the goal's g.
+_STOP_REL = 1.0 - 1e-11
+
 #: Shrinks the heuristic by a relative 1e-12 so rounding never makes it inadmissible.
 _H_SHRINK = 1.0 - 1e-12
 
@@ -76,6 +82,7 @@ def astar_time_kernel(
     speed,
     hverts,
     hscale,
+    inv_width,
     g,
     parent,
     stamp,
@@ -84,7 +91,17 @@ def astar_time_kernel(
 ):
     """A* on travel time. Uniform current: ``cost8`` (8,) per move (inf = impossible) and
     empty ``fu``. Gridded current: ``fu``/``fv`` padded flat (east, north) m/s, the move uses
-    the mean current of its two end cells. Returns (found, g_goal s, expanded, heap)."""
+    the mean current of its two end cells. Returns (found, g_goal s, expanded, heap).
+
+    The heap is keyed on ``floor(f * inv_width)`` (buckets of ``1 / inv_width`` s), larger
+    ``g`` first within a bucket: summed float costs make equal-cost paths differ by
+    rounding, and an exact-``f`` order would then flood every region of near-equal ``f``
+    breadth first. Within a bucket the order is not exact, so a node whose ``g`` improves
+    (by more than a relative 1e-12) is reopened, and the search stops when the lowest bucket starts at or above the goal's
+    ``g`` less a relative 1e-11 (``f`` is a lower bound: nothing open can still improve
+    the goal by more than that; the heuristic's own 1e-12 shrink and the rounding of summed
+    costs would otherwise make every node of an equal-cost region look cheaper).
+    """
     gr, gc = goal // wp, goal % wp
     offs = drow * wp + dcol
     seen = base
@@ -95,26 +112,25 @@ def astar_time_kernel(
     g[start] = 0.0
     parent[start] = start
     h0 = h_time(gc - start % wp, start // wp - gr, hverts, hscale)
-    n = heap_push(heap, 0, h0, 0.0, start)
+    n = heap_push(heap, 0, math.floor(h0 * inv_width), 0.0, start)
     expanded = 0
+    g_goal = np.inf
+    g_stop = np.inf  # g_goal less the rounding tolerance
     while n > 0:
+        if heap[0, 0] / inv_width >= g_stop:
+            break
         p = np.int64(heap[0, 2])
         gp = heap[0, 1]
         n = heap_pop(heap, n)
-        if stamp[p] == closed or gp > g[p]:
-            continue
+        if gp > g[p] or (stamp[p] == closed and gp == g[p]):
+            continue  # stale, or a duplicate of a node expanded with this g
         stamp[p] = closed
         expanded += 1
-        if p == goal:
-            return True, gp, expanded, heap
         de0 = gc - p % wp
         dn0 = p // wp - gr
         for k in range(8):
             q = p + offs[k]
             if not free[q]:
-                continue
-            st = stamp[q]
-            if st == closed:
                 continue
             if field:
                 cx = 0.5 * (fu[p] + fu[q])
@@ -132,15 +148,25 @@ def astar_time_kernel(
                 if not w < np.inf:
                     continue
             ng = gp + w
-            if st != seen or ng < g[q]:
-                stamp[q] = seen
-                g[q] = ng
-                parent[q] = p
-                if n == heap.shape[0]:
-                    heap = heap_grow(heap)
-                hq = h_time(de0 - dcol[k], dn0 + drow[k], hverts, hscale)
-                n = heap_push(heap, n, ng + hq, ng, q)
-    return False, np.inf, expanded, heap
+            st = stamp[q]
+            if st == seen and not ng < g[q]:
+                continue
+            if st == closed and not ng < g[q] * _REOPEN_REL:
+                continue  # reopen only for more than rounding (else noise cascades)
+            stamp[q] = seen
+            g[q] = ng
+            parent[q] = p
+            if q == goal:
+                g_goal = ng
+                g_stop = ng * _STOP_REL
+                continue
+            fq = ng + h_time(de0 - dcol[k], dn0 + drow[k], hverts, hscale)
+            if fq >= g_stop:
+                continue
+            if n == heap.shape[0]:
+                heap = heap_grow(heap)
+            n = heap_push(heap, n, math.floor(fq * inv_width), ng, q)
+    return g_goal < np.inf, g_goal, expanded, heap
 
 
 
