@@ -32,8 +32,8 @@ import time
 import numba
 import numpy as np
 
+from usvswarm.guidance.interaction import _FASTMATH
 from usvswarm.guidance.swarm import (
-    _FASTMATH,
     SwarmParams,
     guidance_step,
     interaction_sum_all_pairs,
@@ -190,7 +190,7 @@ def main(argv=None):
         numba.set_num_threads(args.threads)
     threads = numba.get_num_threads()
     rng = np.random.default_rng(args.seed)
-    p = SwarmParams(use_cell_list=True)
+    p = SwarmParams(neighbours="cell-list")
     print(f"numba threads: {threads}; ~{NEIGHBOURS:.0f} neighbours within {p.visibility_m} m; "
           "rates: in-range ordered pair interactions / s (M = 1e6)")
     print(f"{'N':>6} {'pairs':>9} {'limit':>9} {'lim_simd':>9} {'cell':>9} {'%lim':>5} {'%simd':>6} "

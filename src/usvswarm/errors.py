@@ -31,6 +31,10 @@ class ScenarioError(UsvSwarmError, ValueError):
     """A scenario file or value is invalid; the message names the key path."""
 
 
+class GuidanceError(UsvSwarmError, ValueError):
+    """Invalid guidance parameters or inputs (the message names the value)."""
+
+
 class SimulationError(UsvSwarmError, RuntimeError):
     """The simulation diverged (non-finite state); the message names time and vehicle."""
 

@@ -1,4 +1,4 @@
-"""Swarm aggregation (Eqs. 13-18), neighbour search, shore term and graph helpers."""
+"""Swarm aggregation (Eqs. 13-18), neighbour search and shore term."""
 
 from __future__ import annotations
 
@@ -11,10 +11,8 @@ from usvswarm.guidance import (
     GuidanceError,
     NeighbourMethod,
     SwarmParams,
-    adjacency,
     guidance,
     interaction_sum,
-    laplacian,
     shore_repulsion,
     swarm_velocity,
 )
@@ -140,17 +138,6 @@ def test_parallel_kernel_equals_serial():
     interaction_sum_cell_list_parallel(pos, np.ones(len(pos), bool),
                                        SwarmParams(use_cell_list=True).as_array(), b)
     assert np.array_equal(a, b)
-
-
-def test_adjacency_and_laplacian():
-    pos = [[0.0, 0.0], [60.0, 0.0], [130.0, 0.0]]
-    a = adjacency(pos, 60.0)
-    assert a.tolist() == [[False, True, False], [True, False, False], [False, False, False]]
-    lap = laplacian(pos, 80.0)
-    np.testing.assert_array_equal(lap, [[1, -1, 0], [-1, 2, -1], [0, -1, 1]])
-    np.testing.assert_allclose(lap.sum(axis=1), 0.0)
-    with pytest.raises(GuidanceError, match="visibility_m"):
-        adjacency(pos, -1.0)
 
 
 # -- shore ------------------------------------------------------------------------------------

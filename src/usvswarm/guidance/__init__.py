@@ -1,8 +1,11 @@
 """usvswarm.guidance: online layer, virtual-target path following + swarm aggregation.
 
 Singh et al. (2020) Eqs. (8)-(18) as whole-swarm numba kernels; the decisions on the
-paper's pitfalls are documented in :mod:`usvswarm.guidance.virtual_target` and
-:mod:`usvswarm.guidance.swarm`.
+paper's pitfalls are documented in the modules: ``virtual_target`` (Eqs. 8-12),
+``interaction`` (pair terms, Eqs. 13-18), ``shore``, ``step`` (the whole step, references,
+threads), ``cell_list`` and ``verlet`` (neighbour searches); ``fronts`` holds the validated
+Python fronts and ``swarm`` re-exports the old import path. Parameters (numba-free):
+:mod:`usvswarm.params.guidance`.
 
 The numba kernel called by the simulation loop every step (callable from ``njit`` code)::
 
@@ -18,7 +21,7 @@ The numba kernel called by the simulation loop every step (callable from ``njit`
         resolution_m,  # float           GridMap.resolution_m
         current_en,    # float64 (M, 2)  current (m/s), M = 1 (uniform) or N (per vehicle)
         vt_params,     # float64 (7,)    VirtualTargetParams.as_array()
-        swarm_params,  # float64 (11,)   SwarmParams.as_array()
+        swarm_params,  # float64 (12,)   SwarmParams.as_array()
     )
     # s_dot (m/s), rho, nu (m, barycentre errors, Eq. 8), psi_star (rad, Eq. 10): floats
     # speed_ref (N,) m/s in [speed_min, speed_max] (0 for inactive vehicles)
@@ -26,32 +29,36 @@ The numba kernel called by the simulation loop every step (callable from ``njit`
     # shore_active (N,) bool; arrived: bool (path end reached, u^g = 0: stop the run)
 
 ``land_lookup(grid)`` builds ``(land_index, resolution_m)``; ``guidance(...)`` is the
-validated Python front returning a :class:`GuidanceOutput`.
+validated Python front returning a :class:`GuidanceOutput`. ``guidance_step_neighbours``
+takes one more argument, the Verlet-list state from ``neighbour_state(n)``, and returns it
+as a ninth result (the caller passes it to the next step; the engine does).
 """
 
-from usvswarm.guidance.swarm import (
+from usvswarm.guidance.cell_list import interaction_sum_cell_list
+from usvswarm.guidance.fronts import (
     GuidanceOutput,
-    NeighbourMethod,
-    SwarmParams,
-    adjacency,
+    VerletList,
     guidance,
-    guidance_step,
     interaction_sum,
-    interaction_sum_all_pairs,
-    interaction_sum_cell_list,
-    interaction_sum_kernel,
     land_lookup,
-    laplacian,
     saturate,
     shore_repulsion,
     swarm_velocity,
 )
-from usvswarm.guidance.virtual_target import (
+from usvswarm.guidance.interaction import interaction_sum_all_pairs
+from usvswarm.guidance.step import (
+    guidance_step,
+    guidance_step_neighbours,
+    interaction_sum_kernel,
+    interaction_sum_neighbours,
+)
+from usvswarm.guidance.verlet import neighbour_state
+from usvswarm.guidance.virtual_target import path_point, virtual_target, vt_guidance
+from usvswarm.params.guidance import (
     GuidanceError,
+    NeighbourMethod,
+    SwarmParams,
     VirtualTargetParams,
-    path_point,
-    virtual_target,
-    vt_guidance,
 )
 
 __all__ = [
@@ -59,16 +66,18 @@ __all__ = [
     "GuidanceOutput",
     "NeighbourMethod",
     "SwarmParams",
+    "VerletList",
     "VirtualTargetParams",
-    "adjacency",
     "guidance",
     "guidance_step",
+    "guidance_step_neighbours",
     "interaction_sum",
     "interaction_sum_all_pairs",
     "interaction_sum_cell_list",
     "interaction_sum_kernel",
+    "interaction_sum_neighbours",
     "land_lookup",
-    "laplacian",
+    "neighbour_state",
     "path_point",
     "saturate",
     "shore_repulsion",

@@ -29,7 +29,7 @@ Decisions on the pitfalls of ``NOTES.md``:
   at the end and the barycentre is within ``capture_radius_m`` of the end point, or has
   passed the end line (``rho >= 0``, so it cannot overshoot forever). On arrival
   ``u^g = 0`` (the common term stops; the engine stops the run).
-* Current compensation is beyond the paper and lives in :func:`usvswarm.guidance.swarm
+* Current compensation is beyond the paper and lives in :func:`usvswarm.guidance.step
   .guidance_step` (the reference is turned into a through-water velocity ``w = v - c``).
   Without it the steady cross-track offset under a cross current ``c`` is
   ``atanh(sin^-1(c/u*)/psi_a)/K_nu ~= atanh(c/(psi_a u*))/K_nu`` (0.24 m at c = 0.2,
@@ -43,76 +43,22 @@ Decisions on the pitfalls of ``NOTES.md``:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
 
 import numba
 import numpy as np
 
-from usvswarm.errors import UsvSwarmError
-
-# indices of VirtualTargetParams.as_array()
-VT_K_RHO = 0
-VT_K_NU = 1
-VT_PSI_A = 2
-VT_SPEED = 3
-VT_SDOT_MAX_FACTOR = 4
-VT_COMPENSATE = 5
-VT_CAPTURE = 6
-VT_NPARAMS = 7
-
-
-class GuidanceError(UsvSwarmError, ValueError):
-    """Invalid guidance parameters or inputs (the message names the value)."""
-
-
-@dataclass(frozen=True)
-class VirtualTargetParams:
-    """Path-following gains of Eqs. (9)-(12); defaults are the paper's (Sect. 4).
-
-    k_rho: K_rho of Eq. (9), 1/s (paper 1.0).
-    k_nu: K_nu of Eq. (10), 1/m (paper 0.8).
-    psi_a_rad: maximum approach angle psi_a of Eq. (10), rad (paper pi/3), in (0, pi/2].
-    speed_mps: desired formation speed u* of Eq. (12), m/s.
-    sdot_max_factor: VT speed clamp, s_dot in [0, sdot_max_factor * u*] (not in the paper).
-    compensate_current: convert the ground-velocity reference into a through-water one
-        with the known current (not in the paper, which has a steady offset).
-    capture_radius_m: arrival radius around the path end, m (not in the paper).
-
-    ``as_array()`` layout: [k_rho, k_nu, psi_a_rad, speed_mps, sdot_max_factor,
-    compensate_current (0/1), capture_radius_m] (indices ``VT_*`` in this module).
-    """
-
-    k_rho: float = 1.0
-    k_nu: float = 0.8
-    psi_a_rad: float = math.pi / 3.0
-    speed_mps: float = 1.0
-    sdot_max_factor: float = 2.0
-    compensate_current: bool = False
-    capture_radius_m: float = 5.0
-
-    def __post_init__(self):
-        for name in ("k_rho", "k_nu", "speed_mps", "sdot_max_factor", "capture_radius_m"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise GuidanceError(f"VirtualTargetParams.{name} must be a positive number, got {v!r}")
-        p = self.psi_a_rad
-        if not (isinstance(p, (int, float)) and 0 < p <= math.pi / 2):
-            raise GuidanceError(f"VirtualTargetParams.psi_a_rad must be in (0, pi/2], got {p!r}")
-
-    def as_array(self) -> np.ndarray:
-        """float64 (7,) array for the numba kernels (layout in the class docstring)."""
-        a = np.empty(VT_NPARAMS)
-        a[VT_K_RHO] = self.k_rho
-        a[VT_K_NU] = self.k_nu
-        a[VT_PSI_A] = self.psi_a_rad
-        a[VT_SPEED] = self.speed_mps
-        a[VT_SDOT_MAX_FACTOR] = self.sdot_max_factor
-        a[VT_COMPENSATE] = 1.0 if self.compensate_current else 0.0
-        a[VT_CAPTURE] = self.capture_radius_m
-        return a
-
-    def to_dict(self) -> dict:
-        return asdict(self)
+from usvswarm.errors import GuidanceError
+from usvswarm.params.guidance import (  # noqa: F401  (re-exported: old import paths)
+    VT_CAPTURE,
+    VT_COMPENSATE,
+    VT_K_NU,
+    VT_K_RHO,
+    VT_NPARAMS,
+    VT_PSI_A,
+    VT_SDOT_MAX_FACTOR,
+    VT_SPEED,
+    VirtualTargetParams,
+)
 
 
 @numba.njit(cache=True)

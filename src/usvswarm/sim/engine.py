@@ -30,7 +30,8 @@ import numba
 import numpy as np
 
 from usvswarm.errors import SimulationError
-from usvswarm.guidance.swarm import SwarmParams, guidance_step, land_lookup
+from usvswarm.guidance.step import guidance_step_neighbours, neighbour_state_for
+from usvswarm.guidance.swarm import SwarmParams, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.sim.result import SimResult
 from usvswarm.vehicles import VehicleModel, initial_state, params_array
@@ -124,12 +125,13 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
 @numba.njit(cache=True, inline="always")
 def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
                   land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
-                  rec, status):
+                  rec, status, nb):
     """Advance ``n_steps`` fixed steps from step index ``k0``; records every ``record_every``.
 
     Per-vehicle loops are ``prange`` (here and in the inlined guidance and vehicle kernels);
     sums over vehicles (barycentre) stay serial, so both entry points give identical numbers.
-    ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle].
+    ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle],
+    ``nb`` the guidance's neighbour (Verlet-list) state, kept across steps.
     """
     r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
     n = state.shape[0]
@@ -149,9 +151,9 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
             if use_noise:
                 meas[i, 0] += noise[j, i, 0]
                 meas[i, 1] += noise[j, i, 1]
-        s_dot, rho, nu, psi_star, sref, href, shore, arrived = guidance_step(
+        s_dot, rho, nu, psi_star, sref, href, shore, arrived, nb = guidance_step_neighbours(
             meas, vel, state[:, 2], active, s_vt[0], path_ds, px, py, ppsi, land_index, res,
-            cur12, vt_p, sw_p)
+            cur12, vt_p, sw_p, nb)
         if k % record_every == 0 or arrived:
             m = r_k[0]
             if m < r_t.shape[0]:
@@ -207,21 +209,22 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
 
 @numba.njit(cache=True)
 def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
-             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status):
+             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status,
+             nb):
     """:func:`_advance_body` on one thread (the fastest for small swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status)
+                         record_every, rec, status, nb)
 
 
 @numba.njit(cache=True, parallel=True)
 def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                       ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                      record_every, rec, status):
+                      record_every, rec, status, nb):
     """:func:`_advance_body` with its per-vehicle loops on all numba threads (large swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status)
+                         record_every, rec, status, nb)
 
 
 def _kernel_for(n: int, threads: int):
@@ -295,6 +298,7 @@ def simulate(
            r_k)
     status = np.zeros(3)
     s_vt = np.zeros(1)
+    nb = neighbour_state_for(pos, swarm)  # Verlet list kept across steps (empty if unused)
     use_noise = config.gps_noise_m > 0
     if use_noise and rng is None:
         raise SimulationError("gps_noise_m > 0 needs an rng")
@@ -317,7 +321,7 @@ def simulate(
                 noise = np.zeros((1, 1, 2))
             done = advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py,
                            ppsi, land_index, res, cur2, cur12, vt.as_array(), swarm.as_array(),
-                           model_id, veh_p, record_every, rec, status)
+                           model_id, veh_p, record_every, rec, status, nb)
             k += done
             if progress is not None:
                 progress(k * dt)
@@ -333,7 +337,7 @@ def simulate(
             # final sample at t_max (state after the last step)
             advance(1, k, dt, state.copy(), s_vt.copy(), loss_t, np.zeros((1, 1, 2)), False,
                     table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt.as_array(),
-                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3))
+                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3), nb)
     finally:
         numba.set_num_threads(saved_threads)
     m = int(r_k[0])
