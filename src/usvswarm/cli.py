@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from usvswarm.errors import UsvSwarmError
+from usvswarm.params.planning import SAFETY_M_DEFAULT
 
 PROG = "usvswarm"
 
@@ -211,7 +212,10 @@ def cmd_plan(args) -> int:
         grid = portsmouth()
     start = _point_args(args, "start", grid)
     goal = _point_args(args, "goal", grid)
-    safety = 72.0 if args.safety_m is None else float(args.safety_m)
+    try:
+        safety = SAFETY_M_DEFAULT if args.safety_m is None else float(args.safety_m)
+    except ValueError:
+        raise CliError(f"--safety-m {args.safety_m!r}: expected a number") from None
     if not (_finite(safety) and safety >= 0):
         raise CliError(f"--safety-m {args.safety_m!r}: must be >= 0")
     current = _pair(args.current, "--current") if args.current else None
@@ -318,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
         pl.add_argument(f"--{end}", help=f"{end} X,Y in map metres")
         pl.add_argument(f"--{end}-px", help=f"{end} COL,ROW in image pixels (as Table 1)")
         pl.add_argument(f"--{end}-lonlat", help=f"{end} LON,LAT in degrees (WGS84)")
-    pl.add_argument("--safety-m", type=str, default=None, help="safety distance from land (default 72)")
+    pl.add_argument("--safety-m", type=str, default=None, help=f"safety distance from land, m (default {SAFETY_M_DEFAULT:g})")
     pl.add_argument("--current", help="uniform current E,N in m/s (cost becomes travel time)")
     pl.add_argument("--speed-mps", help="USV speed through water for the time cost")
     pl.add_argument("--path", choices=["spline", "polynomial"], default="spline")

@@ -2,6 +2,14 @@
 
 Unknown keys and wrong types raise :class:`ScenarioError` naming the key path, e.g.
 ``scenario.toml: swarm.alpha: expected a number, got 'high'``.
+
+Enums are strings only here, at the boundary: a member is spelled by its lower-case name
+with ``-`` for ``_`` (:func:`enum_to_toml`: ``VehicleModel.OTTER`` -> ``"otter"``,
+``Formation.LINE_ABREAST`` -> ``"line-abreast"``), whatever its value, so an ``IntEnum``
+whose values are kernel ids works like a string enum; :func:`enum_from_toml` is the inverse
+and its error lists the allowed spellings. Fields whose names start with ``_`` and fields
+declared ``init=False`` or with ``metadata={"toml": False}`` are internal: never read from
+or written to TOML, nor listed as known keys.
 """
 
 from __future__ import annotations
@@ -41,13 +49,7 @@ def _convert(value: Any, tp, path: str, where: str):
             raise ScenarioError(f"{where}{path}: expected a table, got {value!r}")
         return from_dict(tp, value, where=where, prefix=path + ".")
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
-        names = [m.name.lower().replace("_", "-") for m in tp]
-        if isinstance(value, str):
-            key = value.strip().lower().replace("_", "-")
-            for m in tp:
-                if m.name.lower().replace("_", "-") == key:
-                    return m
-        raise ScenarioError(f"{where}{path}: expected one of {names}, got {value!r}")
+        return enum_from_toml(tp, value, f"{where}{path}")
     if tp is bool:
         if isinstance(value, bool):
             return value
@@ -88,12 +90,37 @@ def _convert(value: Any, tp, path: str, where: str):
     raise ScenarioError(f"{where}{path}: unsupported type {_type_name(tp)}")  # pragma: no cover
 
 
+def enum_to_toml(member: enum.Enum) -> str:
+    """The TOML/CLI spelling of an enum member: lower-case name, ``-`` for ``_``."""
+    return member.name.lower().replace("_", "-")
+
+
+def enum_from_toml(cls: type[enum.Enum], value, where: str = ""):
+    """The member of ``cls`` spelled ``value`` (see :func:`enum_to_toml`; case and ``-``/``_``
+    do not matter); otherwise :class:`ScenarioError` naming ``where`` and the allowed values."""
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, str):
+        key = value.strip().lower().replace("_", "-")
+        for m in cls:
+            if enum_to_toml(m) == key:
+                return m
+    names = [enum_to_toml(m) for m in cls]
+    raise ScenarioError(f"{where}: expected one of {names}, got {value!r}")
+
+
+def _toml_fields(cls) -> dict:
+    """The fields of dataclass ``cls`` that TOML reads and writes (see module docstring)."""
+    return {f.name: f for f in dataclasses.fields(cls)
+            if f.init and not f.name.startswith("_") and f.metadata.get("toml", True)}
+
+
 def from_dict(cls, data: dict, *, where: str = "", prefix: str = ""):
     """Build dataclass ``cls`` from ``data``, rejecting unknown keys and wrong types."""
     if not isinstance(data, dict):
         raise ScenarioError(f"{where}{prefix.rstrip('.') or '<root>'}: expected a table, got {data!r}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init and not f.name.startswith("_")}
+    fields = _toml_fields(cls)
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ScenarioError(
@@ -112,9 +139,7 @@ def from_dict(cls, data: dict, *, where: str = "", prefix: str = ""):
 def to_dict(obj) -> dict:
     """Dataclass -> plain TOML-able dict (enums by lower-case name, tuples as lists, None dropped)."""
     out = {}
-    for f in dataclasses.fields(obj):
-        if not f.init or f.name.startswith("_"):
-            continue
+    for f in _toml_fields(type(obj)).values():
         v = getattr(obj, f.name)
         v = _plain(v)
         if v is not None:
@@ -126,7 +151,7 @@ def _plain(v):
     if dataclasses.is_dataclass(v):
         return to_dict(v)
     if isinstance(v, enum.Enum):
-        return v.name.lower().replace("_", "-")
+        return enum_to_toml(v)
     if isinstance(v, (list, tuple)):
         return [_plain(x) for x in v]
     if isinstance(v, dict):

@@ -14,6 +14,8 @@ import numpy as np
 
 from usvswarm.errors import MapError, PlanningError, ScenarioError
 from usvswarm.maps.grid import GridMap
+from usvswarm.params.planning import SAFETY_M_DEFAULT
+from usvswarm.params.vehicles import VehicleModel
 from usvswarm.scenario import PathKind, Scenario, dump_scenario
 
 DEFAULT_OUT = "usvswarm-out"
@@ -161,7 +163,7 @@ def make_plan(
     start_xy,
     goal_xy,
     *,
-    safety_m: float = 72.0,
+    safety_m: float = SAFETY_M_DEFAULT,
     current_en=None,
     speed_mps: float | None = None,
     kind: PathKind = PathKind.SPLINE,
@@ -254,13 +256,13 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         gps_noise_tau_s=sc.sim.gps_noise_tau_s,
         losses=tuple((lo.vehicle, lo.t_s) for lo in sc.sim.losses),
     )
-    vparams = sc.vehicle.otter if vk.value == "otter" else sc.vehicle.kinematic
+    vparams = sc.vehicle.otter if vk is VehicleModel.OTTER else sc.vehicle.kinematic
     return simulate(
         plan.path,
         plan.grid,
         pos,
         heading,
-        vehicle=vk.value,
+        vehicle=vk,
         vehicle_params=vparams,
         vt=sc.guidance,
         swarm=sc.swarm,

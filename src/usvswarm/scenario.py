@@ -17,10 +17,10 @@ from pathlib import Path
 
 from usvswarm.config import from_dict, to_dict
 from usvswarm.errors import ScenarioError
-from usvswarm.guidance.swarm import SwarmParams
-from usvswarm.guidance.virtual_target import VirtualTargetParams
-from usvswarm.vehicles.dynamic import OtterParams
-from usvswarm.vehicles.kinematic import KinematicParams
+from usvswarm.params.guidance import SwarmParams, VirtualTargetParams
+from usvswarm.params.planning import SAFETY_M_DEFAULT
+from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation
+from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
 
 BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000")
 
@@ -32,15 +32,16 @@ class PathKind(enum.Enum):
     POLYNOMIAL = "polynomial"  #: the paper's cubic y(x) fit, Eq. (1)
 
 
-class VehicleKind(enum.Enum):
-    KINEMATIC = "kinematic"  #: Eq. (2)-(3) with first-order speed/heading lags
-    OTTER = "otter"  #: 3-DOF Maritime Robotics Otter (Fossen 2021) with PI controllers
+#: the one vehicle-model enum (:class:`usvswarm.params.vehicles.VehicleModel`) under the name
+#: this module used to give it; TOML ``vehicle.model = "otter" | "kinematic"``
+VehicleKind = VehicleModel
 
-
-class Formation(enum.Enum):
-    LINE_ABREAST = "line-abreast"  #: side by side across the path ("parallel" in the paper)
-    COLUMN = "column"  #: one behind the other along the path
-    GRID = "grid"  #: a square block (large swarms)
+__all__ = [
+    "BUILTIN_SCENARIOS", "PathKind", "VehicleModel", "VehicleKind", "Formation", "MapSection",
+    "PlannerSection", "PathSection", "VehicleSection", "CurrentSection", "InitialSection",
+    "VehicleLoss", "SimSection", "OutputsSection", "Scenario", "scenario_from_dict",
+    "load_scenario", "builtin_scenario_text", "scenario_to_dict", "dump_scenario",
+]
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,7 @@ class PlannerSection:
     goal_px: Point | None = None
     start_lonlat: Point | None = None
     goal_lonlat: Point | None = None
-    safety_m: float = 72.0
+    safety_m: float = SAFETY_M_DEFAULT  #: m, paper Sect. 2.3.5 (usvswarm.params.planning)
     current_aware: bool = True
 
     def __post_init__(self):
@@ -103,7 +104,9 @@ class PathSection:
 
 @dataclass(frozen=True)
 class VehicleSection:
-    model: VehicleKind = VehicleKind.OTTER
+    """Which vehicle model runs (TOML ``"otter"`` or ``"kinematic"``) and its parameters."""
+
+    model: VehicleModel = VehicleModel.OTTER
     kinematic: KinematicParams = field(default_factory=KinematicParams)
     otter: OtterParams = field(default_factory=OtterParams)
 
@@ -140,10 +143,15 @@ class InitialSection:
     speed_mps: float = 0.0
 
     def __post_init__(self):
-        if self.n_vehicles < 1:
-            raise ValueError(f"n_vehicles must be >= 1, got {self.n_vehicles!r}")
+        if not 1 <= self.n_vehicles <= MAX_VEHICLES:
+            raise ValueError(f"n_vehicles must be in 1..{MAX_VEHICLES}, got {self.n_vehicles!r}")
         if self.spacing_m <= 0:
             raise ValueError(f"spacing_m must be > 0, got {self.spacing_m!r}")
+        extent = self.spacing_m * self.n_vehicles + math.hypot(*self.offset_m) + self.jitter_m
+        if not extent <= MAX_EXTENT_M:
+            raise ValueError(
+                f"the formation spans {extent:.3g} m (spacing_m x n_vehicles + |offset_m| + "
+                f"jitter_m), more than the {MAX_EXTENT_M:.0e} m of any local map frame")
 
 
 @dataclass(frozen=True)
@@ -172,6 +180,9 @@ class SimSection:
             raise ValueError(f"dt_s must be > 0, got {self.dt_s!r}")
         if not self.t_max_s > 0:
             raise ValueError(f"t_max_s must be > 0, got {self.t_max_s!r}")
+        if self.t_max_s / self.dt_s > MAX_STEPS:
+            raise ValueError(f"t_max_s / dt_s = {self.t_max_s:g} / {self.dt_s:g} is more than "
+                             f"the {MAX_STEPS:.0e} steps one run may take")
         if self.record_dt_s < self.dt_s:
             raise ValueError(f"record_dt_s must be >= dt_s, got {self.record_dt_s!r}")
         if self.seed < 0:
@@ -207,21 +218,27 @@ class Scenario:
     initial: InitialSection = field(default_factory=InitialSection)
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputsSection = field(default_factory=OutputsSection)
-    base_dir: str = field(default=".", compare=False)
+    #: folder relative map paths are read from (internal: set by :func:`load_scenario`,
+    #: never a TOML key)
+    base_dir: str = field(default=".", compare=False, metadata={"toml": False})
 
     def replace(self, **sections) -> Scenario:
         return dataclasses.replace(self, **sections)
 
     def with_vehicles(self, n: int) -> Scenario:
-        if n < 1:
-            raise ScenarioError(f"--vehicles must be >= 1, got {n}")
-        return self.replace(initial=dataclasses.replace(self.initial, n_vehicles=int(n)))
+        if not 1 <= n <= MAX_VEHICLES:
+            raise ScenarioError(f"--vehicles must be in 1..{MAX_VEHICLES}, got {n}")
+        try:
+            initial = dataclasses.replace(self.initial, n_vehicles=int(n))
+        except ValueError as exc:
+            raise ScenarioError(f"--vehicles {n}: {exc}") from None
+        return self.replace(initial=initial)
 
 
 def scenario_from_dict(data: dict, where: str = "scenario") -> Scenario:
     """Validate a TOML table into a :class:`Scenario` (errors name ``where: key.path``)."""
     data = dict(data)
-    data.pop("base_dir", None)
+    data.pop("base_dir", None)  # internal; older run folders may carry it
     return from_dict(Scenario, data, where=f"{where}: ")
 
 
@@ -267,9 +284,8 @@ def builtin_scenario_text(name: str) -> str:
 
 
 def scenario_to_dict(sc: Scenario) -> dict:
-    d = to_dict(sc)
-    d.pop("base_dir", None)
-    return d
+    """The scenario as a TOML-able dict (every default written out)."""
+    return to_dict(sc)
 
 
 def dump_scenario(sc: Scenario) -> str:

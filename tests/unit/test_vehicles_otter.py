@@ -272,15 +272,15 @@ def test_crossflow_analytic_pure_sway_and_pure_yaw():
 @settings(max_examples=200, deadline=None)
 @given(st.floats(-3.0, 3.0), st.floats(-2.0, 2.0), st.floats(0.5, 5.0))
 def test_crossflow_exact_equals_fine_strips(v, r, length):
-    """The exact integral is the limit of the strip sum (PVS uses 10 strips)."""
+    """The exact integral is the limit of the midpoint strip sum."""
     exact = np.array(_crossflow(v, r, length, 0))
     fine = np.array(_crossflow(v, r, length, 4000))
     scale = max(abs(v), abs(r) * length) ** 2 * length * (1.0 + length)
     assert np.all(np.abs(exact - fine) <= 1e-6 * scale + 1e-15)
 
 
-def test_crossflow_strips_option_reproduces_pvs_sum():
-    """crossflow_strips = 10 is the midpoint sum over 10 strips, as PVS computes it."""
+def test_crossflow_strips_option_is_the_midpoint_sum():
+    """crossflow_strips = 10 is the midpoint sum over 10 strips (not PVS's 21-point sum)."""
     v, r, length = 0.4, 0.3, 2.0
     dx = length / 10
     xs = -length / 2 + (np.arange(10) + 0.5) * dx
@@ -289,3 +289,16 @@ def test_crossflow_strips_option_reproduces_pvs_sum():
     y, n = _crossflow(v, r, length, 10)
     assert y == pytest.approx(q.sum(), rel=1e-13)
     assert n == pytest.approx((xs * q).sum(), rel=1e-13)
+
+
+def test_pvs_crossflow_sum_is_21_points_of_l_over_20():
+    """PVS crossFlowDrag (gnc.py) sums x = -L/2 .. L/2 in steps of L/20 (21 points, endpoints
+    included, each weighted L/20): for pure sway that is 21/20 of the exact integral L |v| v,
+    which the exact integral (the default) and the midpoint option both avoid."""
+    v, length = 0.3, 2.0
+    dx = length / 20
+    xs = -length / 2 + np.arange(21) * dx
+    pvs = float((np.abs(v + 0 * xs) * v * dx).sum())
+    exact, _ = _crossflow(v, 0.0, length, 0)
+    assert pvs == pytest.approx(21 / 20 * exact, rel=1e-13)
+    assert _crossflow(v, 0.0, length, 10)[0] == pytest.approx(exact, rel=1e-13)

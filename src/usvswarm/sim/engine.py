@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -32,9 +31,15 @@ import numpy as np
 from usvswarm.errors import SimulationError
 from usvswarm.guidance.swarm import SwarmParams, guidance_step, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
+from usvswarm.memory import check_fits, fmt_bytes
+from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
+from usvswarm.params.vehicles import VehicleModel
 from usvswarm.sim.result import SimResult
-from usvswarm.vehicles import VehicleModel, initial_state, params_array
-from usvswarm.vehicles.base import ground_velocity_one, vehicle_step
+from usvswarm.vehicles import initial_state, params_array
+from usvswarm.vehicles.base import as_vehicle_model, ground_velocity_one, vehicle_step
+
+__all__ = ["SimConfig", "Formation", "simulate", "initial_formation", "gps_noise",
+           "THREADED_MIN_N"]
 
 STATUS_RUNNING = 0
 STATUS_ARRIVED = 1
@@ -42,29 +47,6 @@ STATUS_NONFINITE = 2
 #: swarms of this many vehicles or more use the threaded step; below it, starting the
 #: threads costs more than they save (crossover measured at 128-256 Otters on 2 cores)
 THREADED_MIN_N = 256
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Integration settings.
-
-    dt_s: fixed step, s. t_max_s: time limit, s. record_dt_s: sampling of the result, s.
-    gps_noise_m: standard deviation of the position noise the guidance sees, m (per axis).
-    gps_noise_tau_s: correlation time of that noise, s: 0 = white (independent every step),
-        > 0 = first-order Gauss-Markov (how GNSS errors behave: slow wander, not jitter).
-    losses: ((vehicle, t_s), ...): vehicle stops responding at t_s (vehicle loss).
-    threads: numba threads for swarms of ``THREADED_MIN_N`` vehicles or more (0 = numba's
-        current setting, all cores by default; 1 = serial); smaller swarms always run on one
-        thread. The numbers do not depend on it (no cross-thread sums).
-    """
-
-    dt_s: float = 0.1
-    t_max_s: float = 3600.0
-    record_dt_s: float = 0.5
-    gps_noise_m: float = 0.0
-    gps_noise_tau_s: float = 0.0
-    losses: tuple = ()
-    threads: int = 0
 
 
 def gps_noise(rng: np.random.Generator, n_steps: int, n: int, sigma_m: float, tau_s: float,
@@ -91,28 +73,31 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
                       jitter_m: float = 0.0, rng: np.random.Generator | None = None):
     """Initial positions (N, 2) and headings (N,) around the path start.
 
-    ``formation``: a :class:`usvswarm.scenario.Formation` or its value ("line-abreast",
-    "column", "grid"); line-abreast is the paper's "parallel" start: side by side across the
-    initial tangent, centred on the start (+ ``offset_m`` = (along, across) in m).
+    ``formation``: a :class:`usvswarm.params.sim.Formation` (its TOML value, e.g.
+    ``"line-abreast"``, is converted once here); line-abreast is the paper's "parallel"
+    start: side by side across the initial tangent, centred on the start (+ ``offset_m`` =
+    (along, across) in m).
     """
-    kind = getattr(formation, "value", formation)
+    try:
+        kind = Formation(formation)
+    except ValueError:
+        names = ", ".join(f.value for f in Formation)
+        raise SimulationError(f"unknown formation {formation!r} (choose from {names})") from None
     p0 = np.asarray(path.position(0.0), float).reshape(2)
     psi0 = float(path.tangent_angle(0.0))
     t = np.array([math.cos(psi0), math.sin(psi0)])
     nrm = np.array([-t[1], t[0]])
     centre = p0 + offset_m[0] * t + offset_m[1] * nrm
     k = np.arange(n) - (n - 1) / 2.0
-    if kind == "line-abreast":
+    if kind is Formation.LINE_ABREAST:
         along, across = np.zeros(n), -k * spacing_m
-    elif kind == "column":
+    elif kind is Formation.COLUMN:
         along, across = -k * spacing_m, np.zeros(n)
-    elif kind == "grid":
+    else:  # Formation.GRID
         side = int(math.ceil(math.sqrt(n)))
         i = np.arange(n)
         along = -(i // side - (math.ceil(n / side) - 1) / 2.0) * spacing_m
         across = -(i % side - (side - 1) / 2.0) * spacing_m
-    else:
-        raise SimulationError(f"unknown formation {formation!r}")
     pos = centre + along[:, None] * t + across[:, None] * nrm
     if jitter_m > 0:
         if rng is None:
@@ -224,6 +209,37 @@ def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, pa
                          record_every, rec, status)
 
 
+def _record_bytes(n: int) -> int:
+    """Bytes of one record instant for ``n`` vehicles (see :func:`_new_records`)."""
+    return n * (8 * 8 + 2) + 6 * 8
+
+
+def _new_records(n_rec: int, n: int) -> tuple:
+    """The record arrays of :func:`_advance_body` for ``n_rec`` instants of ``n`` vehicles:
+    t, positions, headings, speeds, ground velocities, speed/heading refs, barycentre, VT arc
+    length, along/cross-track, active and shore masks, and the count ``r_k`` of filled rows."""
+    return (np.zeros(n_rec), np.zeros((n_rec, n, 2)), np.zeros((n_rec, n)),
+            np.zeros((n_rec, n)), np.zeros((n_rec, n, 2)), np.zeros((n_rec, n)),
+            np.zeros((n_rec, n)), np.zeros((n_rec, 2)), np.zeros(n_rec), np.zeros(n_rec),
+            np.zeros(n_rec), np.zeros((n_rec, n), np.bool_), np.zeros((n_rec, n), np.bool_),
+            np.zeros(1, np.int64))
+
+
+def _grow_records(rec: tuple, n_rec: int, t_s: float) -> tuple:
+    """``rec`` copied into arrays of ``n_rec`` instants (the filled rows kept)."""
+    n = rec[1].shape[1]
+    need = n_rec * _record_bytes(n)
+    check_fits(need, f"recording {n} vehicles beyond t = {t_s:.0f} s ({n_rec} instants, "
+               f"{fmt_bytes(need)})", SimulationError,
+               "lower sim.t_max_s or raise sim.record_dt_s")
+    new = _new_records(n_rec, n)
+    filled = int(rec[-1][0])
+    for old, arr in zip(rec[:-1], new[:-1], strict=True):
+        arr[:filled] = old[:filled]
+    new[-1][0] = filled
+    return new
+
+
 def _kernel_for(n: int, threads: int):
     """The step kernel for ``n`` vehicles and its thread count: serial, or threaded from
     ``THREADED_MIN_N`` vehicles on with ``threads`` threads (0 = numba's current setting,
@@ -243,7 +259,7 @@ def simulate(
     positions,
     headings,
     *,
-    vehicle="otter",
+    vehicle: VehicleModel | str = VehicleModel.OTTER,
     vehicle_params=None,
     vt: VirtualTargetParams | None = None,
     swarm: SwarmParams | None = None,
@@ -258,7 +274,7 @@ def simulate(
     vt = vt or VirtualTargetParams()
     swarm = swarm or SwarmParams()
     config = config or SimConfig()
-    model = VehicleModel[str(getattr(vehicle, "value", vehicle)).upper()]
+    model = as_vehicle_model(vehicle)
     pos = np.ascontiguousarray(positions, float).reshape(-1, 2)
     n = pos.shape[0]
     state = initial_state(model, pos, np.asarray(headings, float), initial_speed_mps, vehicle_params)
@@ -275,31 +291,28 @@ def simulate(
         loss_t[int(v)] = float(t_s)
     dt = float(config.dt_s)
     n_total = int(math.ceil(config.t_max_s / dt - 1e-9))
+    if n_total > MAX_STEPS:
+        raise SimulationError(
+            f"t_max_s / dt_s = {config.t_max_s:g} / {dt:g} s is {n_total:.3g} steps, more than "
+            f"the {MAX_STEPS:.0e} one run may take")
     record_every = max(1, int(round(config.record_dt_s / dt)))
-    n_rec = n_total // record_every + 3
-    r_t = np.zeros(n_rec)
-    r_pos = np.zeros((n_rec, n, 2))
-    r_psi = np.zeros((n_rec, n))
-    r_u = np.zeros((n_rec, n))
-    r_vel = np.zeros((n_rec, n, 2))
-    r_sref = np.zeros((n_rec, n))
-    r_href = np.zeros((n_rec, n))
-    r_cen = np.zeros((n_rec, 2))
-    r_s = np.zeros(n_rec)
-    r_rho = np.zeros(n_rec)
-    r_nu = np.zeros(n_rec)
-    r_act = np.zeros((n_rec, n), np.bool_)
-    r_shore = np.zeros((n_rec, n), np.bool_)
-    r_k = np.zeros(1, np.int64)
-    rec = (r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore,
-           r_k)
-    status = np.zeros(3)
-    s_vt = np.zeros(1)
-    use_noise = config.gps_noise_m > 0
-    if use_noise and rng is None:
-        raise SimulationError("gps_noise_m > 0 needs an rng")
+    n_rec_max = n_total // record_every + 3
     # chunks: progress between them; noise drawn per chunk (bounded memory)
     chunk = max(1, min(2000, int(2_000_000 // max(n, 1))))
+    per_chunk = min(n_rec_max, chunk // record_every + 3)
+    use_noise = config.gps_noise_m > 0
+    # the working set: state, per-vehicle arrays of the step (~64 doubles each), one chunk of
+    # noise and the first chunk of records; the records then grow with the simulated time
+    need = (state.nbytes + n * 64 * 8 + (chunk * n * 16 if use_noise else 0)
+            + per_chunk * _record_bytes(n))
+    check_fits(need, f"simulating {n} vehicles", SimulationError,
+               "lower initial.n_vehicles")
+    rec = _new_records(per_chunk, n)
+    r_k = rec[-1]
+    status = np.zeros(3)
+    s_vt = np.zeros(1)
+    if use_noise and rng is None:
+        raise SimulationError("gps_noise_m > 0 needs an rng")
     k = 0
     model_id = int(model)
     last_noise = None
@@ -309,6 +322,11 @@ def simulate(
         numba.set_num_threads(n_threads)
         while k < n_total:
             m = min(chunk, n_total - k)
+            # room for this chunk's records (+ arrival and final sample): grow by doubling
+            want = int(r_k[0]) + m // record_every + 3
+            if want > rec[0].shape[0]:
+                rec = _grow_records(rec, min(n_rec_max, max(want, 2 * rec[0].shape[0])), k * dt)
+                r_k = rec[-1]
             if use_noise:
                 noise = gps_noise(rng, m, n, config.gps_noise_m, config.gps_noise_tau_s, dt,
                                   last_noise)
@@ -337,6 +355,7 @@ def simulate(
     finally:
         numba.set_num_threads(saved_threads)
     m = int(r_k[0])
+    r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, _ = rec
     return SimResult(
         t=r_t[:m].copy(),
         positions=r_pos[:m].copy(),

@@ -1,6 +1,7 @@
 """usvswarm.vehicles: whole-swarm vehicle models as numba kernels.
 
-Models (``VehicleModel``): ``KINEMATIC`` (paper Eq. 2-3 with first-order lags) and
+Models (``VehicleModel``, defined with the parameter dataclasses in the numba-free
+:mod:`usvswarm.params.vehicles` and re-exported here): ``KINEMATIC`` (paper Eq. 2-3 with first-order lags) and
 ``OTTER`` (3-DOF Maritime Robotics Otter, Fossen 2021, with PI speed/heading autopilots,
 the default). State is a float64 array (N, nx): columns 0 x_m, 1 y_m, 2 psi_rad, 3 u_mps,
 4 v_mps (through the water), 5 r_radps, then model-specific columns (see
@@ -14,6 +15,7 @@ per-vehicle current (N, 2), ``ground_velocity_into(state, currents (N|1, 2), out
 from usvswarm.vehicles.base import (
     VehicleConformanceError,
     VehicleModel,
+    as_vehicle_model,
     check_vehicle_model,
     default_params,
     ground_velocity,
@@ -39,6 +41,7 @@ from usvswarm.vehicles.kinematic import (
 
 __all__ = [
     "VehicleModel",
+    "as_vehicle_model",
     "VehicleConformanceError",
     "KinematicParams",
     "OtterParams",

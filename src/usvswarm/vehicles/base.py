@@ -13,13 +13,14 @@ validates its inputs and then calls the same kernel.
 
 from __future__ import annotations
 
-import enum
 import math
 
 import numba
 import numpy as np
 
 from usvswarm.errors import ScenarioError, UsvSwarmError
+from usvswarm.geometry import wrap_angle
+from usvswarm.params.vehicles import VehicleModel
 from usvswarm.vehicles.dynamic import (
     COL_N_PORT,
     COL_N_STBD,
@@ -41,6 +42,7 @@ from usvswarm.vehicles.kinematic import (
 
 __all__ = [
     "VehicleModel",
+    "as_vehicle_model",
     "VehicleConformanceError",
     "default_params",
     "params_array",
@@ -55,13 +57,6 @@ __all__ = [
 ]
 
 
-class VehicleModel(enum.IntEnum):
-    """Vehicle model id passed to the numba kernels."""
-
-    KINEMATIC = 0  #: paper Eq. (2)-(3) with first-order speed/heading lags
-    OTTER = 1  #: 3-DOF Maritime Robotics Otter (Fossen 2021) with PI autopilots (default)
-
-
 class VehicleConformanceError(UsvSwarmError, AssertionError):
     """A vehicle model failed :func:`check_vehicle_model`; the message names the check."""
 
@@ -70,14 +65,18 @@ _PARAMS_TYPES = {VehicleModel.KINEMATIC: KinematicParams, VehicleModel.OTTER: Ot
 _NX = {VehicleModel.KINEMATIC: KIN_NX, VehicleModel.OTTER: OTTER_NX}
 
 
-def _model(model) -> VehicleModel:
+def as_vehicle_model(model) -> VehicleModel:
+    """A :class:`VehicleModel` from a member, its integer id or its name (any case)."""
     try:
         if isinstance(model, str):
-            return VehicleModel[model.upper()]
+            return VehicleModel(model)
         return VehicleModel(int(model))
     except (KeyError, ValueError, TypeError):
-        names = ", ".join(m.name for m in VehicleModel)
+        names = ", ".join(m.name.lower() for m in VehicleModel)
         raise ScenarioError(f"unknown vehicle model {model!r}; expected one of {names}") from None
+
+
+_model = as_vehicle_model
 
 
 def default_params(model) -> KinematicParams | OtterParams:
@@ -134,7 +133,7 @@ def initial_state(model, positions, headings, speeds=0.0, params=None) -> np.nda
     state = np.zeros((n, state_width(m)), dtype=np.float64)
     state[:, COL_X] = pos[:, 0]
     state[:, COL_Y] = pos[:, 1]
-    state[:, COL_PSI] = (psi + np.pi) % (2.0 * np.pi) - np.pi
+    state[:, COL_PSI] = wrap_angle(psi)
     state[:, COL_U] = u
     if m == VehicleModel.KINEMATIC:
         p = KinematicParams() if params is None else params

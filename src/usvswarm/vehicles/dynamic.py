@@ -20,8 +20,15 @@ models chapter; PVS otter.py applies the current the same way)::
     C(nu) nu = [-(m22 v + m23 r) r,  m11 u r,  (m22 v + m23 r) u - m11 u v]
     D = diag(d11, d22, d33);  d_nl = quadratic yaw damping (N_rr = 10 N_r, PVS)
         + strip-theory cross-flow drag in sway/yaw (F21 Ch. 6), integrated exactly over
-          the hull (PVS sums 10 strips; ``crossflow_strips = 10`` reproduces that)
+          the hull (PVS ``crossFlowDrag`` sums 21 points x = -L/2, -L/2 + L/20, ..., L/2,
+          each weighted L/20; ``crossflow_strips = n`` is instead the midpoint rule over n
+          strips, which converges to the same exact integral)
     tau = [T_p + T_s, 0, l (T_s - T_p)],  T_i = k n_i |n_i|,  n_i' = (n_cmd,i - n_i) / T_n
+
+Against PVS: run side by side with the same propeller commands, PVS's 6-DOF Otter goes 4 %
+faster at full thrust and 8 % faster at the 1 m/s command, because its payload weight
+(restoring forces of the 6-DOF model) trims the bow down and pushes it forward; without that
+term the two agree to 4 digits. This 3-DOF model has no heave, roll or pitch, so no trim.
 
 Because the state holds velocities through the water, the current only enters the
 kinematics: a vehicle at rest in the water drifts at exactly the current velocity, and a
@@ -61,12 +68,43 @@ integrators: they coast, decay and drift with the current.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
 
 import numba
 import numpy as np
 
-from usvswarm.errors import ScenarioError
+from usvswarm.params.vehicles import (  # noqa: F401 - P_* re-exported for the kernels' users
+    G_MPS2,
+    KNOT_MPS,
+    P_CF,
+    P_D11,
+    P_D22,
+    P_D33,
+    P_HMAX,
+    P_KI_PSI,
+    P_KI_U,
+    P_KNEG,
+    P_KP_PSI,
+    P_KP_U,
+    P_KPOS,
+    P_KR,
+    P_LEN,
+    P_LEN_ARRAY,
+    P_LEVER,
+    P_M11,
+    P_M22,
+    P_M23,
+    P_M33,
+    P_NRR,
+    P_NSTRIPS,
+    P_RMAX,
+    P_T_FWD,
+    P_T_REV,
+    P_TN,
+    P_ZPSI_MAX,
+    P_ZU_BAND,
+    P_ZU_MAX,
+    OtterParams,
+)
 from usvswarm.vehicles.kinematic import (
     COL_PSI,
     COL_R,
@@ -74,7 +112,6 @@ from usvswarm.vehicles.kinematic import (
     COL_V,
     COL_X,
     COL_Y,
-    _check_positive,
     _wrap,
     current_stride,
 )
@@ -94,168 +131,6 @@ COL_N_PORT, COL_N_STBD, COL_Z_PSI, COL_Z_U = 6, 7, 8, 9
 OTTER_NX = 10
 #: vehicles advanced together, sub-step by sub-step, so their work interleaves
 OTTER_BLOCK = 32
-
-G_MPS2 = 9.81  # acceleration of gravity (m/s^2), PVS
-KNOT_MPS = 0.5144  # 1 knot in m/s as used by PVS (Umax = 6 * 0.5144)
-
-# params_array indices (derived model + controller); see OtterParams.as_array
-(
-    P_M11, P_M22, P_M23, P_M33,
-    P_D11, P_D22, P_D33, P_NRR,
-    P_CF, P_LEN, P_LEVER,
-    P_KPOS, P_KNEG, P_T_FWD, P_T_REV, P_TN,
-    P_KP_U, P_KI_U, P_ZU_MAX, P_ZU_BAND,
-    P_KP_PSI, P_KI_PSI, P_ZPSI_MAX, P_KR, P_RMAX,
-    P_HMAX, P_NSTRIPS,
-    P_LEN_ARRAY,
-) = range(28)
-
-
-@dataclass(frozen=True)
-class OtterParams:
-    """Otter USV physical parameters and autopilot gains (3-DOF horizontal plane).
-
-    Physical defaults are Fossen's published Otter values (F21 / PVS ``otter.py``); the
-    controller gains are tuned here (see ``tests/unit/test_vehicles_otter.py``).
-    """
-
-    # --- hull and mass (PVS otter.py; F21 Ch. 3, 6) ---
-    length_m: float = 2.0  #: length L (m), PVS
-    beam_m: float = 1.08  #: beam B (m), PVS (documentation only in 3-DOF)
-    hull_mass_kg: float = 55.0  #: hull mass m (kg), PVS
-    payload_mass_kg: float = 25.0  #: payload mp (kg), PVS
-    hull_cg_x_m: float = 0.2  #: hull CG ahead of CO (m), PVS rg = [0.2, 0, -0.2]
-    payload_x_m: float = 0.05  #: payload x ahead of CO (m), PVS rp = [0.05, 0, -0.35]
-    yaw_gyration_ratio: float = 0.25  #: R66 / L, radius of gyration in yaw (-), PVS
-    added_mass_surge_ratio: float = 0.1  #: -X_udot / m (-), PVS "best practice"
-    added_mass_sway_ratio: float = 1.5  #: -Y_vdot / m (-), PVS
-    added_mass_yaw_ratio: float = 1.7  #: -N_rdot / Iz (-), PVS
-    # --- damping (PVS) ---
-    design_speed_mps: float = 6 * KNOT_MPS  #: Umax, max forward speed 6 kn (m/s), PVS
-    sway_time_constant_s: float = 1.0  #: T_sway, Y_v = -m22 / T_sway (s), PVS
-    yaw_time_constant_s: float = 1.0  #: T_yaw, N_r = -m33 / T_yaw (s), PVS
-    yaw_quadratic_factor: float = 10.0  #: N_rr = factor * N_r (s/rad), PVS
-    # --- cross-flow drag (F21 Ch. 6 strip theory; PVS crossFlowDrag) ---
-    water_density_kgpm3: float = 1025.0  #: rho (kg/m^3), PVS
-    pontoon_beam_m: float = 0.25  #: beam of one pontoon (m), PVS
-    pontoon_block_coefficient: float = 0.4  #: Cb of one pontoon (-), PVS
-    #: 2-D cross-flow Cd at B_pont/(2T) = 0.64 (-), Hoerner's curve as tabulated in PVS gnc.py
-    crossflow_cd_2d: float = 1.0
-    #: strips of the cross-flow integral: 0 = exact integral (default), >= 1 = midpoint
-    #: rule over that many strips (PVS uses 10) (-)
-    crossflow_strips: int = 0
-    # --- propellers (PVS otter.py, bollard-pull tests) ---
-    propeller_y_m: float = 0.395  #: lateral offset of each propeller (m), PVS
-    k_pos_Ns2: float = 0.02216 / 2  #: forward thrust coefficient, one propeller (N s^2), PVS
-    k_neg_Ns2: float = 0.01289 / 2  #: reverse thrust coefficient, one propeller (N s^2), PVS
-    bollard_forward_N: float = 0.5 * 24.4 * G_MPS2  #: max forward thrust per prop (N), PVS
-    bollard_reverse_N: float = 0.5 * 13.6 * G_MPS2  #: max reverse thrust per prop (N), PVS
-    propeller_time_constant_s: float = 0.1  #: T_n, shaft-speed lag (s), PVS
-    # --- autopilots (tuned here) ---
-    speed_kp_1ps: float = 0.6  #: speed PI proportional gain, acceleration per m/s (1/s)
-    speed_ki_1ps2: float = 0.08  #: speed PI integral gain (1/s^2)
-    speed_integrator_limit_m: float = 5.0  #: |z_u| limit (m)
-    speed_integration_band_mps: float = 0.2  #: integrate e_u only while |e_u| < band (m/s)
-    heading_kp_1ps: float = 1.0  #: heading PI proportional gain, r_d per rad (1/s)
-    heading_ki_1ps2: float = 0.05  #: heading PI integral gain (1/s^2)
-    heading_integrator_limit_rads: float = 2.0  #: |z_psi| limit (rad s)
-    yaw_rate_kp_1ps: float = 3.0  #: yaw-rate loop gain k_r (1/s)
-    max_yaw_rate_radps: float = 0.25  #: r_max of the heading loop (rad/s), ~14 deg/s
-    max_substep_s: float = 0.02  #: largest internal integration step (s)
-
-    def __post_init__(self):
-        names = [f.name for f in fields(self) if f.name != "crossflow_strips"]
-        _check_positive(self, names)
-        strips = self.crossflow_strips
-        if isinstance(strips, bool) or not isinstance(strips, (int, np.integer)) or strips < 0:
-            raise ScenarioError(f"OtterParams.crossflow_strips must be an int >= 0, got {strips!r}")
-
-    # ---- derived quantities (F21 Ch. 3-6; values follow PVS otter.py) ----
-    @property
-    def mass_kg(self) -> float:
-        """Total rigid-body mass m + mp (kg)."""
-        return self.hull_mass_kg + self.payload_mass_kg
-
-    @property
-    def cg_x_m(self) -> float:
-        """x of the CG corrected for the payload (m), PVS: (m rg + mp rp) / (m + mp)."""
-        return (self.hull_mass_kg * self.hull_cg_x_m
-                + self.payload_mass_kg * self.payload_x_m) / self.mass_kg
-
-    @property
-    def draft_m(self) -> float:
-        """Draft T = nabla / (2 Cb B_pont L) (m), PVS (two pontoons)."""
-        nabla = self.mass_kg / self.water_density_kgpm3
-        return nabla / (2.0 * self.pontoon_block_coefficient * self.pontoon_beam_m
-                        * self.length_m)
-
-    @property
-    def yaw_inertia_kgm2(self) -> float:
-        """Ig_zz = m R66^2 + m xg^2 + mp xp^2 (kg m^2), as PVS builds Ig (yg = yp = 0)."""
-        r66 = self.yaw_gyration_ratio * self.length_m
-        m = self.hull_mass_kg
-        return m * r66**2 + m * self.cg_x_m**2 + self.payload_mass_kg * self.payload_x_m**2
-
-    @property
-    def mass_matrix(self) -> np.ndarray:
-        """3x3 M = M_RB + M_A at CO (kg, kg m, kg m^2); M_RB = H^T M_RB,CG H (F21 Ch. 3)."""
-        m = self.mass_kg
-        xg = self.cg_x_m
-        iz = self.yaw_inertia_kgm2
-        m11 = m + self.added_mass_surge_ratio * self.hull_mass_kg
-        m22 = m + self.added_mass_sway_ratio * self.hull_mass_kg
-        m23 = m * xg
-        m33 = iz + m * xg**2 + self.added_mass_yaw_ratio * iz
-        return np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
-
-    @property
-    def linear_damping(self) -> np.ndarray:
-        """(d11, d22, d33): X_u = -2 bollard / Umax, Y_v = -m22/T_sway, N_r = -m33/T_yaw."""
-        mm = self.mass_matrix
-        return np.array([
-            2.0 * self.bollard_forward_N / self.design_speed_mps,
-            mm[1, 1] / self.sway_time_constant_s,
-            mm[2, 2] / self.yaw_time_constant_s,
-        ])
-
-    @property
-    def max_speed_mps(self) -> float:
-        """Steady surge speed at full forward thrust, 2 T_fwd / d11 (m/s) (= Umax)."""
-        return 2.0 * self.bollard_forward_N / self.linear_damping[0]
-
-    @property
-    def n_max_radps(self) -> float:
-        """Max forward shaft speed sqrt(T_fwd / k_pos) (rad/s), PVS n_max ~ 104 rad/s."""
-        return math.sqrt(self.bollard_forward_N / self.k_pos_Ns2)
-
-    @property
-    def n_min_radps(self) -> float:
-        """Max reverse shaft speed -sqrt(T_rev / k_neg) (rad/s), PVS n_min ~ -102 rad/s."""
-        return -math.sqrt(self.bollard_reverse_N / self.k_neg_Ns2)
-
-    def as_array(self) -> np.ndarray:
-        """float64 array for the numba kernel; indices are the ``P_*`` constants of this
-        module: [0-3] m11, m22, m23, m33; [4-7] d11, d22, d33, n_rr (= factor * d33);
-        [8] cross-flow coefficient 0.5 rho T Cd (kg/m^2); [9] L; [10] propeller lever l;
-        [11-15] k_pos, k_neg, T_fwd, T_rev, T_n; [16-19] kp_u, ki_u, z_u limit, e_u band;
-        [20-24] kp_psi, ki_psi, z_psi limit, k_r, r_max; [25] max sub-step; [26] strips."""
-        mm = self.mass_matrix
-        d = self.linear_damping
-        cf = 0.5 * self.water_density_kgpm3 * self.draft_m * self.crossflow_cd_2d
-        arr = np.array([
-            mm[0, 0], mm[1, 1], mm[1, 2], mm[2, 2],
-            d[0], d[1], d[2], self.yaw_quadratic_factor * d[2],
-            cf, self.length_m, self.propeller_y_m,
-            self.k_pos_Ns2, self.k_neg_Ns2, self.bollard_forward_N, self.bollard_reverse_N,
-            self.propeller_time_constant_s,
-            self.speed_kp_1ps, self.speed_ki_1ps2, self.speed_integrator_limit_m,
-            self.speed_integration_band_mps,
-            self.heading_kp_1ps, self.heading_ki_1ps2, self.heading_integrator_limit_rads,
-            self.yaw_rate_kp_1ps, self.max_yaw_rate_radps,
-            self.max_substep_s, float(self.crossflow_strips),
-        ], dtype=np.float64)
-        return arr
-
 
 @numba.njit(cache=True, inline="always")
 def _thrust(n, k_pos, k_neg):
@@ -297,7 +172,8 @@ def _crossflow(v, r, length, n_strips):
     (int |v + x r| (v + x r) dx, int x |v + x r| (v + x r) dx).
 
     ``n_strips`` = 0: exact (split where v + x r changes sign, Gauss-Legendre per piece);
-    ``n_strips`` >= 1: midpoint rule over that many strips, as PVS does (10 strips).
+    ``n_strips`` >= 1: midpoint rule over that many strips (not PVS's sum, which takes 21
+    points from -L/2 to L/2 inclusive, each weighted L/20).
     """
     a = -0.5 * length
     b = 0.5 * length

@@ -27,12 +27,18 @@ Inactive vehicles get ``u_ref = 0`` and ``r = 0``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
 
 import numba
-import numpy as np
 
-from usvswarm.errors import ScenarioError
+from usvswarm.params.vehicles import (  # noqa: F401 - re-exported: usvswarm.vehicles.kinematic
+    KP_LEN,
+    KP_MAX_SPEED,
+    KP_MAX_YAW_RATE,
+    KP_TAU_HEADING,
+    KP_TAU_SPEED,
+    KinematicParams,
+    _check_positive,
+)
 
 __all__ = [
     "KinematicParams",
@@ -49,53 +55,7 @@ __all__ = [
 COL_X, COL_Y, COL_PSI, COL_U, COL_V, COL_R = 0, 1, 2, 3, 4, 5
 KIN_NX = 6
 
-# params_array indices
-KP_TAU_SPEED = 0
-KP_TAU_HEADING = 1
-KP_MAX_YAW_RATE = 2
-KP_MAX_SPEED = 3
-KP_LEN = 4
-
 TWO_PI = 2.0 * math.pi
-
-
-def _check_positive(obj, names):
-    for name in names:
-        val = getattr(obj, name)
-        try:
-            fval = float(val)
-        except (TypeError, ValueError):
-            raise ScenarioError(
-                f"{type(obj).__name__}.{name} must be a number, got {val!r}"
-            ) from None
-        if not (math.isfinite(fval) and fval > 0.0):
-            raise ScenarioError(f"{type(obj).__name__}.{name} must be finite and > 0, got {val!r}")
-        object.__setattr__(obj, name, fval)
-
-
-@dataclass(frozen=True)
-class KinematicParams:
-    """Parameters of the kinematic model (paper Eq. 2-3 plus first-order lags).
-
-    All defaults are project choices (issue #3); the paper gives no lag values.
-    ``max_speed_mps`` = 3.0 m/s matches the Otter's top speed (~6 kn, Fossen 2021).
-    """
-
-    tau_speed_s: float = 1.0  #: surge-speed lag time constant (s)
-    tau_heading_s: float = 1.0  #: heading lag time constant (s)
-    max_yaw_rate_radps: float = 0.5  #: yaw-rate limit (rad/s)
-    max_speed_mps: float = 3.0  #: |speed_ref| is clipped to this (m/s)
-
-    def __post_init__(self):
-        _check_positive(self, [f.name for f in fields(self)])
-
-    def as_array(self) -> np.ndarray:
-        """float64 array: [0] tau_speed_s, [1] tau_heading_s, [2] max_yaw_rate_radps,
-        [3] max_speed_mps."""
-        return np.array(
-            [self.tau_speed_s, self.tau_heading_s, self.max_yaw_rate_radps, self.max_speed_mps],
-            dtype=np.float64,
-        )
 
 
 @numba.njit(cache=True, inline="always")
