@@ -19,6 +19,9 @@ from usvswarm.params.vehicles import VehicleModel
 from usvswarm.scenario import PathKind, Scenario, dump_scenario
 
 DEFAULT_OUT = "usvswarm-out"
+#: memory per map cell of a run, bytes: land mask and traversable mask (1 + 1), distance
+#: transform, A* cost and parent arrays (8 each), closed set and slack (project estimate)
+MAP_BYTES_PER_CELL = 32
 
 
 # --------------------------------------------------------------------------------------
@@ -31,8 +34,12 @@ def resolve_map(section, base_dir: str = ".") -> GridMap:
 
         return portsmouth()
     if src == "open-water":
+        from usvswarm.memory import check_fits
+
         res = section.resolution_m or 3.6
         h, w = section.size_px
+        check_fits(h * w * MAP_BYTES_PER_CELL, f"map.size_px = [{h}, {w}] ({h * w:.3g} cells)",
+                   ScenarioError, "use fewer, larger cells (map.resolution_m)")
         return GridMap(np.zeros((h, w), bool), res, name="open-water")
     from usvswarm.maps.io import load_map
 

@@ -23,6 +23,9 @@ from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation
 from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
 
 BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000")
+#: Largest open-water map, cells (``size_px`` rows x columns): 10^9 cells need ~32 GB to plan
+#: on (``usvswarm.pipeline.MAP_BYTES_PER_CELL``); the run also checks the memory it has.
+MAX_MAP_CELLS = 10**9
 
 
 class PathKind(enum.Enum):
@@ -64,6 +67,8 @@ class MapSection:
             raise ValueError(f"resolution_m must be > 0, got {self.resolution_m!r}")
         if min(self.size_px) < 1:
             raise ValueError(f"size_px must be positive, got {self.size_px!r}")
+        if self.size_px[0] * self.size_px[1] > MAX_MAP_CELLS:
+            raise ValueError(f"size_px {list(self.size_px)} is more than {MAX_MAP_CELLS:.0e} cells")
 
 
 Point = tuple[float, float]
