@@ -156,3 +156,76 @@ def test_bad_numba_thread_count(tmp_path, value):
     res = run_cli("run", "portsmouth", "--out", str(tmp_path / "o"),
                   env={"NUMBA_NUM_THREADS": value})
     assert_one_line_error(res, "NUMBA_NUM_THREADS", value)
+
+
+# ------------------------------------------------------------------ absurd sizes (issue 10.4)
+_SMALL = ('[map]\nsource = "open-water"\nsize_px = [100, 100]\nresolution_m = 2.0\n'
+          "[path]\nwaypoints_m = [[20.0, 100.0], [180.0, 100.0]]\n"
+          "[outputs]\nfigures = false\nreport = false\nexport = false\n")
+
+
+@pytest.mark.parametrize("section,needles", [
+    ("[initial]\nn_vehicles = 1e30\n", ("initial.n_vehicles", "expected an integer", "1e+30")),
+    ("[initial]\nn_vehicles = 9000000000000000000\n", ("initial", "n_vehicles", "1000000")),
+    ("[initial]\nspacing_m = 1e300\n", ("initial", "formation spans")),
+    ("[sim]\ndt_s = 1e-300\nrecord_dt_s = 1e-300\n", ("sim", "t_max_s / dt_s", "steps")),
+    ("[sim]\nseed = 1.5\n", ("sim.seed", "expected an integer")),
+])
+def test_absurd_numbers_are_one_line(tmp_path, section, needles):
+    res = run_scenario_text(tmp_path, _SMALL + section)
+    assert_one_line_error(res, "s.toml", *needles)
+
+
+def test_absurd_open_water_map_is_one_line(tmp_path):
+    text = _SMALL.replace("size_px = [100, 100]", "size_px = [100000000, 100000000]")
+    assert_one_line_error(run_scenario_text(tmp_path, text), "s.toml", "map", "size_px")
+
+
+def test_vehicles_flag_beyond_the_bound(tmp_path):
+    res = run_cli("run", "paper-eq1", "--vehicles", str(10**30), "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "--vehicles", "1000000")
+
+
+def test_huge_t_max_runs_with_memory_of_the_simulated_time(tmp_path):
+    """t_max_s = 1e9 used to preallocate the recorder for 1e9 s (numpy asked for 14.9 GiB):
+    the records now grow with the simulated time, so the short run simply arrives."""
+    import json
+
+    res = run_scenario_text(tmp_path, _SMALL + "[sim]\nt_max_s = 1e9\n")
+    assert res.returncode == 0, res.stderr
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert m["arrived"] and m["duration_s"] < 600
+
+
+def test_request_that_cannot_fit_fails_before_it_starts(tmp_path, monkeypatch, capsys):
+    """With little memory left, the run stops before its first step: one line, exit 2,
+    saying how much it would need."""
+    import usvswarm.memory as mem
+    from usvswarm import cli
+
+    monkeypatch.setattr(mem, "available_bytes", lambda: 2**20)  # the map fits, the swarm not
+    f = tmp_path / "s.toml"
+    f.write_text(_SMALL + "[initial]\nn_vehicles = 200\n")
+    rc = cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    assert "simulating 200 vehicles needs" in err[0] and "available" in err[0], err[0]
+    assert not (tmp_path / "o" / "metrics.json").exists()
+
+
+def test_open_water_map_that_cannot_fit(tmp_path, monkeypatch, capsys):
+    import usvswarm.memory as mem
+    from usvswarm import cli
+
+    monkeypatch.setattr(mem, "available_bytes", lambda: 1000)
+    f = tmp_path / "s.toml"
+    f.write_text(_SMALL)
+    rc = cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "map.size_px" in err[0] and "needs" in err[0], err
+
+
+def test_plan_bad_safety_is_one_line(tmp_path):
+    res = run_cli("plan", "--start", "1,1", "--goal", "5,5", "--safety-m", "wide",
+                  "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "--safety-m", "wide")

@@ -96,3 +96,64 @@ def test_kernel_choice():
     assert eng._kernel_for(eng.THREADED_MIN_N * 4, 1)[0] is eng._advance
     with pytest.raises(SimulationError, match="threads"):
         eng._kernel_for(10, -1)
+
+
+# ------------------------------------------------------------------ recorder memory
+def test_recorder_grows_with_simulated_time_not_t_max(monkeypatch):
+    """Same samples whatever t_max_s (1e9 s included), and the record arrays start at one
+    chunk and double: their size follows the simulated duration."""
+    import usvswarm.sim.engine as eng
+    from usvswarm.sim.engine import SimConfig, simulate
+
+    sizes = []
+    real = eng._grow_records
+
+    def spy(rec, n_rec, t_s):
+        sizes.append(n_rec)
+        return real(rec, n_rec, t_s)
+
+    monkeypatch.setattr(eng, "_grow_records", spy)
+    monkeypatch.setattr(eng, "check_fits", lambda *a, **k: None)
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [400.0, 0.0]]))
+    pos, psi = initial_formation(path, 3, Formation.LINE_ABREAST, spacing_m=10.0)
+    runs, grown = [], []
+    for t in (2000.0, 1e9):
+        sizes.clear()
+        runs.append(simulate(path, None, pos, psi, vehicle="kinematic",
+                             config=SimConfig(t_max_s=t, dt_s=0.1, record_dt_s=0.1)))
+        grown.append(list(sizes))
+    assert runs[0].arrived and runs[1].arrived
+    for f in ("t", "positions", "headings", "speed_ref", "centroid", "active"):
+        assert np.array_equal(getattr(runs[0], f), getattr(runs[1], f)), f
+    n = len(runs[0].t)
+    assert n > 2003  # ~400 s at 10 samples/s: more than the first chunk of records
+    assert grown[0] == grown[1]  # t_max_s does not change what is allocated
+    sizes = grown[1]
+    assert sizes and all(b >= 2 * a for a, b in zip(sizes, sizes[1:]))
+    assert max(sizes) < 4 * n + 10
+
+
+def test_recorder_growth_that_cannot_fit_names_the_fix(monkeypatch):
+    import usvswarm.memory as mem
+    import usvswarm.sim.engine as eng
+    from usvswarm.errors import SimulationError
+    from usvswarm.sim.engine import SimConfig, simulate
+
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [400.0, 0.0]]))
+    pos, psi = initial_formation(path, 3, Formation.LINE_ABREAST, spacing_m=10.0)
+    first = 3 * 10 * 8 + 3 * 64 * 8 + (2000 + 3) * eng._record_bytes(3)
+    monkeypatch.setattr(mem, "available_bytes", lambda: first + 1000)
+    with pytest.raises(SimulationError, match="recording 3 vehicles beyond t = .*needs.*sim.record_dt_s"):
+        simulate(path, None, pos, psi, vehicle="kinematic",
+                 config=SimConfig(t_max_s=1e9, dt_s=0.1, record_dt_s=0.1))
+
+
+def test_formation_is_an_enum_and_strings_convert_once():
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [100.0, 0.0]]))
+    a = initial_formation(path, 4, Formation.COLUMN)[0]
+    b = initial_formation(path, 4, "column")[0]
+    assert np.array_equal(a, b)
+    from usvswarm.errors import SimulationError
+
+    with pytest.raises(SimulationError, match="line-abreast, column, grid"):
+        initial_formation(path, 4, "wedge")

@@ -68,3 +68,47 @@ def test_not_toml(tmp_path):
 def test_unknown_builtin():
     with pytest.raises(ScenarioError, match="no such scenario"):
         load_scenario("atlantis")
+
+
+def test_one_vehicle_model_enum():
+    """scenario.VehicleKind is the kernels' VehicleModel; TOML spells it by name."""
+    from usvswarm.params.vehicles import VehicleModel
+    from usvswarm.scenario import VehicleKind
+    from usvswarm.vehicles import VehicleModel as FromVehicles
+
+    assert VehicleKind is VehicleModel is FromVehicles
+    sc = scenario_from_dict({"vehicle": {"model": "kinematic"}})
+    assert sc.vehicle.model is VehicleModel.KINEMATIC and int(sc.vehicle.model) == 0
+    assert 'model = "kinematic"' in dump_scenario(sc)
+    assert VehicleModel("otter") is VehicleModel.OTTER  # by name, for the sweep's axis values
+    with pytest.raises(ScenarioError, match=r"expected one of \['kinematic', 'otter'\]"):
+        scenario_from_dict({"vehicle": {"model": "submarine"}})
+
+
+def test_unknown_key_does_not_list_internal_fields():
+    with pytest.raises(ScenarioError) as e:
+        scenario_from_dict({"bogus": 1}, "x.toml")
+    assert "base_dir" not in str(e.value) and "vehicle" in str(e.value)
+
+
+def test_scenario_module_defaults_come_from_params():
+    from usvswarm.params.planning import SAFETY_M_DEFAULT
+    from usvswarm.params.sim import SimConfig
+
+    sc = Scenario()
+    assert sc.planner.safety_m == SAFETY_M_DEFAULT
+    assert (sc.sim.dt_s, sc.sim.t_max_s, sc.sim.record_dt_s) == (
+        SimConfig.dt_s, SimConfig.t_max_s, SimConfig.record_dt_s)
+
+
+@pytest.mark.parametrize("data,needle", [
+    ({"initial": {"n_vehicles": 10**7}}, "n_vehicles must be in 1..1000000"),
+    ({"initial": {"n_vehicles": 1e30}}, "initial.n_vehicles: expected an integer"),
+    ({"map": {"size_px": [10**6, 10**6]}}, "more than 1e+09 cells"),
+    ({"sim": {"dt_s": 1e-9, "record_dt_s": 1e-9}}, "steps one run may take"),
+    ({"initial": {"offset_m": [1e12, 0.0]}}, "formation spans"),
+])
+def test_absurd_sizes_are_rejected_with_the_key(data, needle):
+    with pytest.raises(ScenarioError) as e:
+        scenario_from_dict(data, "x.toml")
+    assert needle in str(e.value)

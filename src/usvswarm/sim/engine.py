@@ -31,7 +31,7 @@ import numpy as np
 from usvswarm.errors import SimulationError
 from usvswarm.guidance.swarm import SwarmParams, guidance_step, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
-from usvswarm.memory import check_fits, fmt_bytes
+from usvswarm.memory import check_fits
 from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
 from usvswarm.params.vehicles import VehicleModel
 from usvswarm.sim.result import SimResult
@@ -229,8 +229,8 @@ def _grow_records(rec: tuple, n_rec: int, t_s: float) -> tuple:
     """``rec`` copied into arrays of ``n_rec`` instants (the filled rows kept)."""
     n = rec[1].shape[1]
     need = n_rec * _record_bytes(n)
-    check_fits(need, f"recording {n} vehicles beyond t = {t_s:.0f} s ({n_rec} instants, "
-               f"{fmt_bytes(need)})", SimulationError,
+    check_fits(need, f"recording {n} vehicles beyond t = {t_s:.0f} s ({n_rec} instants)",
+               SimulationError,
                "lower sim.t_max_s or raise sim.record_dt_s")
     new = _new_records(n_rec, n)
     filled = int(rec[-1][0])
