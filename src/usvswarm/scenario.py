@@ -19,7 +19,7 @@ from usvswarm.config import from_dict, to_dict
 from usvswarm.errors import ScenarioError
 from usvswarm.params.guidance import SwarmParams, VirtualTargetParams
 from usvswarm.params.planning import SAFETY_M_DEFAULT
-from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation
+from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation, SimConfig
 from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
 
 BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000")
@@ -172,12 +172,12 @@ class SimSection:
     """Integration and noise: ``gps_noise_m`` (std per axis) with correlation time
     ``gps_noise_tau_s`` (0 = white), vehicle ``losses``, the root ``seed`` of every draw."""
 
-    dt_s: float = 0.1
-    t_max_s: float = 3600.0
-    seed: int = 0
-    record_dt_s: float = 0.5
-    gps_noise_m: float = 0.0
-    gps_noise_tau_s: float = 0.0
+    dt_s: float = SimConfig.dt_s  #: s (defaults and their reasons: usvswarm.params.sim)
+    t_max_s: float = SimConfig.t_max_s  #: s
+    seed: int = 0  #: root seed of every random draw (-)
+    record_dt_s: float = SimConfig.record_dt_s  #: s
+    gps_noise_m: float = SimConfig.gps_noise_m  #: m, per axis
+    gps_noise_tau_s: float = SimConfig.gps_noise_tau_s  #: s, 0 = white
     losses: tuple[VehicleLoss, ...] = ()
 
     def __post_init__(self):

@@ -273,6 +273,26 @@ def test_imports_follow_the_documented_direction(graph):
     assert not bad, "imports against docs/ARCHITECTURE.md:\n" + "\n".join(bad)
 
 
+#: the numba-free layer: third-party packages its modules may import (besides the stdlib)
+LIGHT_UNITS = {"params": {"numpy"}, "scenario": {"tomli_w"}, "config": set(),
+               "errors": set(), "geometry": {"numpy"}, "memory": set()}
+
+
+def test_parameter_layer_imports_only_stdlib_and_numpy(graph):
+    files, _ = graph
+    bad = []
+    for name, f in sorted(files.items()):
+        unit = unit_of(name)
+        if unit not in LIGHT_UNITS:
+            continue
+        for mod, line, _, _ in iter_imports(f, name):
+            top = mod.split(".")[0]
+            if top == PKG or top in sys.stdlib_module_names or top in LIGHT_UNITS[unit]:
+                continue
+            bad.append(f"{name}:{line} imports {mod}")
+    assert not bad, "the parameter layer must stay numba-free:\n" + "\n".join(bad)
+
+
 def test_pending_exceptions_still_exist(graph):
     _, edges = graph
     gone = [f"{a} -> {b} ({who})" for (a, b), who in PENDING_EDGES.items() if (a, b) not in edges]
