@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+import operator
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -148,6 +149,10 @@ class InitialSection:
     speed_mps: float = 0.0
 
     def __post_init__(self):
+        try:
+            operator.index(self.n_vehicles)
+        except TypeError:
+            raise ValueError(f"n_vehicles must be an integer, got {self.n_vehicles!r}") from None
         if not 1 <= self.n_vehicles <= MAX_VEHICLES:
             raise ValueError(f"n_vehicles must be in 1..{MAX_VEHICLES}, got {self.n_vehicles!r}")
         if self.spacing_m <= 0:

@@ -308,37 +308,37 @@ def test_every_unit_is_documented(graph):
         assert f"`{u}" in doc, f"docs/ARCHITECTURE.md does not mention `{u}`"
 
 
-def _write(root: Path, rel: str, text: str) -> None:
-    p = root / rel
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(text, encoding="utf-8")
+def _fake_package(root: Path, files: dict[str, str]):
+    """Write the synthetic package ``fake`` (relative path -> source) and build its graph."""
+    for rel, text in {"__init__.py": "", **files}.items():
+        p = root / "fake" / rel
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text, encoding="utf-8")
+    return build_graph(root, "fake")
 
 
 def test_checker_catches_an_injected_cycle(tmp_path):
     """A function-level import closing a loop through a relative import is a cycle."""
-    _write(tmp_path, "fake/__init__.py", "")
-    _write(tmp_path, "fake/a.py", "from fake.b import g\n\ndef f():\n    return g()\n")
-    _write(tmp_path, "fake/b.py", "def g():\n    from . import c\n    return c.h()\n")
-    _write(tmp_path, "fake/c.py", "import os\n\ndef h():\n    import fake.a\n    return 1\n")
-    _write(tmp_path, "fake/d.py", "from fake import a\n")
-    files, edges = build_graph(tmp_path, "fake")
+    files, edges = _fake_package(tmp_path, {
+        "a.py": "from fake.b import g\n\ndef f():\n    return g()\n",
+        "b.py": "def g():\n    from . import c\n    return c.h()\n",
+        "c.py": "import os\n\ndef h():\n    import fake.a\n    return 1\n",
+        "d.py": "from fake import a\n",
+    })
     cycles = find_cycles(files, edges)
     assert len(cycles) == 1
     cyc = cycles[0]
     assert cyc[0] == cyc[-1] and set(cyc) == {"fake.a", "fake.b", "fake.c"}
     # without the function-level import there is none
-    _write(tmp_path, "fake/c.py", "def h():\n    return 1\n")
-    files, edges = build_graph(tmp_path, "fake")
+    files, edges = _fake_package(tmp_path, {"c.py": "def h():\n    return 1\n"})
     assert find_cycles(files, edges) == []
 
 
 def test_checker_catches_a_forbidden_and_an_eager_import(tmp_path):
-    _write(tmp_path, "fake/__init__.py", "")
-    _write(tmp_path, "fake/low/__init__.py", "")
-    _write(tmp_path, "fake/low/k.py", "from ..high import x\n")
-    _write(tmp_path, "fake/high.py", "x = 1\n")
-    _write(tmp_path, "fake/top.py", "import fake.high\n")
-    _, edges = build_graph(tmp_path, "fake")
+    _, edges = _fake_package(tmp_path, {
+        "low/__init__.py": "", "low/k.py": "from ..high import x\n", "high.py": "x = 1\n",
+        "top.py": "import fake.high\n",
+    })
     rules = {"low": set(), "high": set(), "top": {"high"}}
     bad = rule_violations(edges, rules, {("top", "high")}, package="fake")
     assert any("fake.low.k:1 imports fake.high: low may not import high" in b for b in bad)
