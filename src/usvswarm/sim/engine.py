@@ -11,6 +11,9 @@ Each step, for the whole swarm at once (arrays, numba):
    references under the sea current (Eq. 2).
 
 The run stops when the barycentre reaches the path's end (capture radius) or at ``t_max``.
+Records are kept every ``record_dt_s`` in arrays that start at one chunk of steps and double
+when full, so memory follows the simulated time, not ``t_max_s``; the working set is checked
+against the available memory before the first step (:mod:`usvswarm.memory`).
 Any non-finite state raises :class:`~usvswarm.errors.SimulationError` naming the time and
 the vehicle. Randomness (initial jitter, GPS noise) comes only from the ``rng`` passed in.
 
