@@ -14,9 +14,14 @@ import numpy as np
 
 from usvswarm.errors import MapError, PlanningError, ScenarioError
 from usvswarm.maps.grid import GridMap
+from usvswarm.params.planning import SAFETY_M_DEFAULT
+from usvswarm.params.vehicles import VehicleModel
 from usvswarm.scenario import PathKind, Scenario, dump_scenario
 
 DEFAULT_OUT = "usvswarm-out"
+#: memory per map cell of a run, bytes: land mask and traversable mask (1 + 1), distance
+#: transform, A* cost and parent arrays (8 each), closed set and slack (project estimate)
+MAP_BYTES_PER_CELL = 32
 
 
 # --------------------------------------------------------------------------------------
@@ -29,8 +34,12 @@ def resolve_map(section, base_dir: str = ".") -> GridMap:
 
         return portsmouth()
     if src == "open-water":
+        from usvswarm.memory import check_fits
+
         res = section.resolution_m or 3.6
         h, w = section.size_px
+        check_fits(h * w * MAP_BYTES_PER_CELL, f"map.size_px = [{h}, {w}] ({h * w:.3g} cells)",
+                   ScenarioError, "use fewer, larger cells (map.resolution_m)")
         return GridMap(np.zeros((h, w), bool), res, name="open-water")
     from usvswarm.maps.io import load_map
 
@@ -161,7 +170,7 @@ def make_plan(
     start_xy,
     goal_xy,
     *,
-    safety_m: float = 72.0,
+    safety_m: float = SAFETY_M_DEFAULT,
     current_en=None,
     speed_mps: float | None = None,
     kind: PathKind = PathKind.SPLINE,
@@ -254,13 +263,13 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         gps_noise_tau_s=sc.sim.gps_noise_tau_s,
         losses=tuple((lo.vehicle, lo.t_s) for lo in sc.sim.losses),
     )
-    vparams = sc.vehicle.otter if vk.value == "otter" else sc.vehicle.kinematic
+    vparams = sc.vehicle.otter if vk is VehicleModel.OTTER else sc.vehicle.kinematic
     return simulate(
         plan.path,
         plan.grid,
         pos,
         heading,
-        vehicle=vk.value,
+        vehicle=vk,
         vehicle_params=vparams,
         vt=sc.guidance,
         swarm=sc.swarm,
