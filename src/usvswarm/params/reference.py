@@ -1,0 +1,67 @@
+"""Reference shaping parameters (numba-free), issue #10 item 3."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from usvswarm.errors import ScenarioError
+
+# indices of ReferenceParams.as_array()
+RF_ON, RF_OMEGA, RF_ZETA, RF_RATE, RF_ACCEL, RF_SPEED_ACCEL, RF_NPARAMS = range(7)
+
+
+@dataclass(frozen=True)
+class ReferenceParams:
+    """``[vehicle.reference]``: shape the guidance's speed and heading references to what
+    the vehicle can follow (Fossen 2021, *Handbook of Marine Craft Hydrodynamics and Motion
+    Control*, 2nd ed., Sect. 12.1: saturated second-order reference model).
+
+    The heading reference psi_d follows the guidance's psi_r through
+    psi_d'' = sat(omega^2 wrap(psi_r - psi_d) - 2 zeta omega psi_d', accel), with
+    |psi_d'| <= rate_fraction x the vehicle's largest yaw rate, and the speed reference
+    follows with |u_d'| <= speed_accel_mps2. The aggregation law (Eqs. 13-17) against a
+    lagging vehicle otherwise produces references the autopilot cannot track (a limit
+    cycle at N = 10 with the Otter).
+
+    enabled: shape the references (false: the raw references of Eqs. 11-16).
+    omega_radps: natural frequency of the heading model (rad/s).
+    zeta: its relative damping (-), 1 = critically damped.
+    rate_fraction: the reference yaw rate limit as a fraction of the vehicle's
+        ``max_yaw_rate_radps`` (-).
+    heading_accel_radps2: reference yaw acceleration limit (rad/s^2).
+    speed_accel_mps2: reference surge acceleration limit (m/s^2).
+    """
+
+    enabled: bool = True
+    omega_radps: float = 0.8
+    zeta: float = 1.0
+    rate_fraction: float = 0.8
+    heading_accel_radps2: float = 0.2
+    speed_accel_mps2: float = 0.2
+
+    def __post_init__(self):
+        if not isinstance(self.enabled, bool):
+            raise ScenarioError(f"ReferenceParams.enabled must be true or false, got {self.enabled!r}")
+        for name in ("omega_radps", "zeta", "rate_fraction", "heading_accel_radps2",
+                     "speed_accel_mps2"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool)
+                    and math.isfinite(v) and v > 0):
+                raise ScenarioError(f"ReferenceParams.{name} must be a positive number, got {v!r}")
+        if self.rate_fraction > 1.0:
+            raise ScenarioError(
+                f"ReferenceParams.rate_fraction must be <= 1, got {self.rate_fraction!r}")
+
+    def as_array(self, max_yaw_rate_radps: float) -> np.ndarray:
+        """float64 (RF_NPARAMS,) for the kernel (indices ``RF_*``)."""
+        a = np.zeros(RF_NPARAMS)
+        a[RF_ON] = float(self.enabled)
+        a[RF_OMEGA] = self.omega_radps
+        a[RF_ZETA] = self.zeta
+        a[RF_RATE] = self.rate_fraction * max_yaw_rate_radps
+        a[RF_ACCEL] = self.heading_accel_radps2
+        a[RF_SPEED_ACCEL] = self.speed_accel_mps2
+        return a

@@ -1,0 +1,200 @@
+"""Sensing, communication and safety-law parameters (numba-free), issue #10.
+
+Defaults are the ideal sensing of the paper (Singh et al. 2020 assume every vehicle knows
+every neighbour's exact position at every instant): no GNSS error, no relative sensor, no
+radio (every neighbour's measured state every step, no latency, no loss).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from usvswarm.errors import ScenarioError
+
+
+class SafetyLaw(enum.Enum):
+    """How inter-vehicle safety is kept (``[swarm] safety``)."""
+
+    PAPER = "paper"  #: Eqs. (13)-(18) alone, as published
+    BARRIER = "barrier"  #: the paper's law + the uncertainty- and lag-aware barrier filter
+
+
+def _check(cls: str, name: str, v, *, lo: float = 0.0, strict: bool = False, hi=None):
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isnan(v)
+    ok = ok and (v > lo if strict else v >= lo) and (hi is None or v <= hi)
+    if not ok:
+        rel = ">" if strict else ">="
+        rng = f" and <= {hi}" if hi is not None else ""
+        raise ScenarioError(f"{cls}.{name} must be a number {rel} {lo}{rng}, got {v!r}")
+
+
+# indices of SensingParams.as_array()
+(SN_GNSS_SIGMA, SN_GNSS_TAU, SN_REL_ON, SN_REL_RANGE_SIGMA, SN_REL_BEARING_SIGMA, SN_REL_PERIOD,
+ SN_REL_RANGE, SN_COMM_ON, SN_PERIOD, SN_LATENCY, SN_LOSS, SN_RADIO_RANGE, SN_DEAD_RECKONING,
+ SN_NPARAMS) = range(14)
+
+
+@dataclass(frozen=True)
+class SensingParams:
+    """``[sensing]``: what each vehicle knows of itself and of its neighbours.
+
+    gnss_noise_m: absolute position error, standard deviation per axis (m); 0 = exact.
+        Typical: ~1-2 m for a standalone L1 receiver, ~0.02 m RTK.
+    gnss_tau_s: correlation time of that error (s): 0 = white (independent every step),
+        > 0 = first-order Gauss-Markov (how GNSS errors behave: slow wander).
+    relative: an onboard relative sensor (UWB ranging + bearing, or radar) measures range
+        and bearing to every neighbour within ``relative_range_m``; guidance then places a
+        neighbour at own GNSS position + measured relative vector, so the neighbours'
+        absolute errors cancel out of the spacing.
+    relative_range_noise_m: range error std (m); 0.1 m is UWB class (Decawave DW1000
+        datasheet: +/- 10 cm).
+    relative_bearing_noise_deg: bearing error std (deg).
+    relative_rate_hz: measurement rate (Hz); between samples the last one is held and
+        dead-reckoned by the neighbour's last heard velocity.
+    relative_range_m: sensor range (m).
+    broadcast_hz: rate at which each vehicle broadcasts its measured position and velocity
+        (Hz); 0 = ideal link (every neighbour's state every step, no latency, no loss).
+    latency_s: delivery delay of each message (s).
+    packet_loss: probability that a given receiver misses a given message (0-1),
+        independent per receiver and message.
+    radio_range_m: messages are heard only within this range (m); ``inf`` = unlimited.
+    dead_reckoning: extrapolate a neighbour's last heard position by its last heard
+        velocity times the message's age (else hold it).
+    """
+
+    gnss_noise_m: float = 0.0
+    gnss_tau_s: float = 0.0
+    relative: bool = False
+    relative_range_noise_m: float = 0.1
+    relative_bearing_noise_deg: float = 1.0
+    relative_rate_hz: float = 10.0
+    relative_range_m: float = 100.0
+    broadcast_hz: float = 0.0
+    latency_s: float = 0.0
+    packet_loss: float = 0.0
+    radio_range_m: float = math.inf
+    dead_reckoning: bool = True
+
+    def __post_init__(self):
+        c = "SensingParams"
+        for name in ("gnss_noise_m", "gnss_tau_s", "relative_range_noise_m",
+                     "relative_bearing_noise_deg", "broadcast_hz", "latency_s"):
+            _check(c, name, getattr(self, name))
+        for name in ("relative_rate_hz", "relative_range_m", "radio_range_m"):
+            _check(c, name, getattr(self, name), strict=True)
+        _check(c, "packet_loss", self.packet_loss, hi=1.0)
+        if self.packet_loss >= 1.0:
+            raise ScenarioError(f"{c}.packet_loss must be < 1 (1 = no message ever heard), "
+                                f"got {self.packet_loss!r}")
+        for name in ("relative", "dead_reckoning"):
+            if not isinstance(getattr(self, name), bool):
+                raise ScenarioError(f"{c}.{name} must be true or false, got {getattr(self, name)!r}")
+        if self.broadcast_hz == 0 and (self.latency_s > 0 or self.packet_loss > 0
+                                       or math.isfinite(self.radio_range_m)):
+            raise ScenarioError(f"{c}: latency_s, packet_loss and radio_range_m need a radio: "
+                                "set broadcast_hz > 0")
+
+    @property
+    def ideal_comm(self) -> bool:
+        """True when every neighbour's measured state is known every step."""
+        return self.broadcast_hz == 0
+
+    @property
+    def ideal(self) -> bool:
+        """True for the paper's perfect knowledge (no error, no radio, no relative sensor)."""
+        return self.ideal_comm and not self.relative and self.gnss_noise_m == 0
+
+    def as_array(self) -> np.ndarray:
+        """float64 (SN_NPARAMS,) for the numba kernels (indices ``SN_*``)."""
+        a = np.zeros(SN_NPARAMS)
+        a[SN_GNSS_SIGMA] = self.gnss_noise_m
+        a[SN_GNSS_TAU] = self.gnss_tau_s
+        a[SN_REL_ON] = float(self.relative)
+        a[SN_REL_RANGE_SIGMA] = self.relative_range_noise_m
+        a[SN_REL_BEARING_SIGMA] = math.radians(self.relative_bearing_noise_deg)
+        a[SN_REL_PERIOD] = 1.0 / self.relative_rate_hz
+        a[SN_REL_RANGE] = self.relative_range_m
+        a[SN_COMM_ON] = float(not self.ideal_comm)
+        a[SN_PERIOD] = 1.0 / self.broadcast_hz if self.broadcast_hz > 0 else 0.0
+        a[SN_LATENCY] = self.latency_s
+        a[SN_LOSS] = self.packet_loss
+        a[SN_RADIO_RANGE] = self.radio_range_m
+        a[SN_DEAD_RECKONING] = float(self.dead_reckoning)
+        return a
+
+
+# indices of BarrierParams.as_array()
+(BR_COLLISION, BR_GAIN, BR_Z, BR_LAG, BR_RANGE, BR_ITER, BR_DV, BR_SIGMA, BR_NPARAMS) = range(9)
+
+
+@dataclass(frozen=True)
+class BarrierParams:
+    """``[swarm.barrier]``: the safety filter of ``safety = "barrier"``.
+
+    A control barrier function h_ij = d_ij - D_ij >= 0 per neighbour pair (Wang, Ames &
+    Egerstedt 2017, "Safety barrier certificates for collision-free multirobot systems",
+    IEEE T-RO 33(3)): each vehicle's velocity reference is changed as little as possible
+    (Euclidean projection) so that n_ij . (v_i - v_j) >= -gain h_ij, responsibility shared
+    half-half with a neighbour that also runs the filter, taken whole against a lost one.
+
+    collision_m: the true separation to keep, m (the metrics' collision distance, 2 m).
+    gain_1ps: barrier gain gamma (1/s): how fast the pair may close on the margin.
+    confidence_z: the margin holds the pair's position uncertainty at this many standard
+        deviations (3 = 99.7 % of a Gaussian error along the line of sight).
+    lag_s: the vehicle's velocity response time (s): positions are predicted lag_s ahead
+        and the margin grows by closing speed x lag_s (the reference is reached late).
+    range_m: neighbours farther than this are ignored by the filter, m.
+    iterations: passes of the cyclic projection (Dykstra) over the active constraints.
+    velocity_uncertainty_mps: how much a neighbour's velocity may have changed since its
+        state was heard (m/s): the margin grows by this times the state's age when it is
+        dead-reckoned (by the neighbour's speed when it is held). 0.5 m/s: the
+        aggregation term is saturated at k_sat = 0.5 m/s and the common term u^g is the
+        same for every vehicle.
+    """
+
+    collision_m: float = 2.0
+    gain_1ps: float = 0.5
+    confidence_z: float = 3.0
+    lag_s: float = 2.0
+    range_m: float = 30.0
+    iterations: int = 8
+    velocity_uncertainty_mps: float = 0.5
+
+    def __post_init__(self):
+        c = "BarrierParams"
+        for name in ("collision_m", "gain_1ps", "range_m"):
+            _check(c, name, getattr(self, name), strict=True)
+        for name in ("confidence_z", "lag_s", "velocity_uncertainty_mps"):
+            _check(c, name, getattr(self, name))
+        it = self.iterations
+        if isinstance(it, bool) or not isinstance(it, int) or not 1 <= it <= 100:
+            raise ScenarioError(f"{c}.iterations must be an int in [1, 100], got {it!r}")
+
+    def as_array(self, sigma_rel_m: float = 0.0) -> np.ndarray:
+        """float64 (BR_NPARAMS,): indices ``BR_*``; ``sigma_rel_m`` is the std of a pair's
+        relative position error along the line of sight (:func:`pair_sigma_m`)."""
+        a = np.zeros(BR_NPARAMS)
+        a[BR_COLLISION] = self.collision_m
+        a[BR_GAIN] = self.gain_1ps
+        a[BR_Z] = self.confidence_z
+        a[BR_LAG] = self.lag_s
+        a[BR_RANGE] = self.range_m
+        a[BR_ITER] = float(self.iterations)
+        a[BR_DV] = self.velocity_uncertainty_mps
+        a[BR_SIGMA] = sigma_rel_m
+        return a
+
+
+def pair_sigma_m(sensing: SensingParams) -> float:
+    """Std (m) of a pair's relative position error along the line of sight.
+
+    GNSS alone: two independent per-axis errors of std s give s sqrt(2) along any line;
+    with the relative sensor, its range error.
+    """
+    if sensing.relative:
+        return float(sensing.relative_range_noise_m)
+    return math.sqrt(2.0) * sensing.gnss_noise_m

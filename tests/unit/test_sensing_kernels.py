@@ -1,0 +1,243 @@
+"""Kernels of usvswarm.sensing and vehicles.reference: analytic and property checks."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from usvswarm.errors import ScenarioError
+from usvswarm.params.reference import ReferenceParams
+from usvswarm.params.sensing import BarrierParams, SensingParams, pair_sigma_m
+from usvswarm.sensing import barrier, comm, neighbours, rng
+from usvswarm.vehicles.reference import reference_state, shape_references
+
+
+def test_counter_rng_is_deterministic_and_uniform():
+    u = np.array([rng.uniform(7, 1, i, 3) for i in range(20000)])
+    assert np.array_equal(u, [rng.uniform(7, 1, i, 3) for i in range(20000)])
+    assert 0.0 <= u.min() and u.max() < 1.0
+    assert abs(u.mean() - 0.5) < 0.01 and abs(u.var() - 1 / 12) < 0.005
+    assert rng.uniform(8, 1, 0, 3) != rng.uniform(7, 1, 0, 3)
+    z = np.array([rng.normal2(3, 2, i, 0) for i in range(20000)])
+    assert abs(z.mean()) < 0.03 and abs(z.std() - 1.0) < 0.03
+    assert abs(np.corrcoef(z[:, 0], z[:, 1])[0, 1]) < 0.03
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 60), st.floats(1.0, 40.0), st.integers(0, 2**31))
+def test_csr_within_equals_brute_force(n, radius, seed):
+    g = np.random.default_rng(seed)
+    pos = g.uniform(0, 100, (n, 2))
+    if n > 3:
+        pos[1] = pos[0]  # coincident pair
+    off, idx = neighbours.csr_within(pos, radius)
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    for i in range(n):
+        want = [j for j in range(n) if j != i and d[i, j] <= radius]
+        assert list(idx[off[i]:off[i + 1]]) == want
+
+
+def _swarm(n=3):
+    pos = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])[:n]
+    vel = np.zeros((n, 2))
+    return pos, vel, np.ones(n, bool)
+
+
+def test_comm_latency_and_ages():
+    pos, vel, act = _swarm()
+    period = 1.0
+    ring, count, nxt = comm.comm_state(3, period, 5, pos, vel, act)
+    off, idx = neighbours.csr_within(pos, 50.0)
+    sp = SensingParams(broadcast_hz=1.0, latency_s=0.3).as_array()
+    out = [np.zeros((idx.size, 2)), np.zeros((idx.size, 2)), np.zeros(idx.size),
+           np.zeros(idx.size, bool), np.zeros(idx.size, bool)]
+    dt = 0.1
+    ages = []
+    for k in range(60):
+        t = k * dt
+        comm.broadcast(t, pos, vel, act, period, ring, count, nxt)
+        comm.perceive(t, 5, pos, pos, vel, act, off, idx, sp, ring, count, *out)
+        assert out[3].all()  # message 0 predates t = 0
+        ages.append(out[2].copy())
+    ages = np.array(ages)
+    assert ages.max() <= period + 0.3 + dt + 1e-9
+    assert ages.min() >= 0.3 - 1e-9 or ages.min() >= 0.0
+    assert (ages >= 0.3 - 1e-9).all()  # nothing newer than the latency
+
+
+def test_comm_loss_rate_matches_probability():
+    n = 2
+    pos = np.array([[0.0, 0.0], [5.0, 0.0]])
+    vel = np.zeros((n, 2))
+    act = np.ones(n, bool)
+    ring, count, nxt = comm.comm_state(n, 0.1, 11, pos, vel, act)
+    lost = 0
+    total = 0
+    for k in range(1, 4000):
+        t = k * 0.1
+        comm.broadcast(t, pos, vel, act, 0.1, ring, count, nxt)
+        slot = comm.heard(0, 1, t, 11, ring, count, 0.0, 0.3)
+        total += 1
+        lost += ring[1, slot, comm.R_T] < t - 1e-9
+    assert abs(lost / total - 0.3) < 0.03
+
+
+def test_dead_reckoning_extrapolates_by_age():
+    pos = np.array([[0.0, 0.0], [10.0, 0.0]])
+    vel = np.array([[0.0, 0.0], [1.0, 0.0]])
+    act = np.ones(2, bool)
+    ring, count, nxt = comm.comm_state(2, 10.0, 1, pos, vel, act)
+    off, idx = neighbours.csr_within(pos, 50.0)
+    out = [np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2), np.zeros(2, bool), np.zeros(2, bool)]
+    for dr in (True, False):
+        sp = SensingParams(broadcast_hz=0.1, dead_reckoning=dr).as_array()
+        t = 0.0  # no broadcast yet this period for sender 1 unless its phase is 0
+        comm.perceive(t, 1, pos, pos, vel, act, off, idx, sp, ring, count, *out)
+        e = 0  # i = 0 sees j = 1
+        age = out[2][e]
+        assert age > 0
+        assert out[0][e, 0] == pytest.approx(10.0 + (age if dr else 0.0))
+
+
+def test_relative_sensor_cancels_gnss_error_of_the_pair():
+    true = np.array([[0.0, 0.0], [8.0, 0.0]])
+    err = np.array([[1.5, -0.5], [-2.0, 1.0]])
+    meas = true + err
+    vel = np.zeros((2, 2))
+    act = np.ones(2, bool)
+    off, idx = neighbours.csr_within(true, 50.0)
+    sp = SensingParams(gnss_noise_m=1.0, relative=True, relative_range_noise_m=1e-9,
+                       relative_bearing_noise_deg=0.0).as_array()
+    out = [np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2), np.zeros(2, bool), np.zeros(2, bool)]
+    ring = np.zeros((2, comm.RING, 6))
+    comm.perceive(0.0, 1, true, meas, vel, act, off, idx, sp, ring, np.ones(2, np.int64), *out)
+    # perceived spacing = true spacing despite 1.5-2 m GNSS errors
+    assert out[0][0] - meas[0] == pytest.approx(true[1] - true[0], abs=1e-6)
+
+
+def _filter(pos, vel, vref, bp, ug=(0.0, 0.0), act=None, age=None):
+    n = pos.shape[0]
+    act = np.ones(n, bool) if act is None else act
+    off, idx = neighbours.csr_within(pos, 100.0)
+    p_pos = pos[idx]
+    p_vel = vel[idx]
+    p_age = np.zeros(idx.size) if age is None else np.full(idx.size, age)
+    p_ok = np.ones(idx.size, bool)
+    p_act = act[idx]
+    cn = np.zeros((idx.size, 4))
+    corr = np.zeros((idx.size, 2))
+    out = vref.copy()
+    for i in range(n):
+        barrier.constraints(i, pos, vel, ug[0], ug[1], off, idx, p_pos, p_vel, p_age, p_ok,
+                            p_act, True, bp, cn)
+        out[i] = barrier.project(i, vref[i, 0], vref[i, 1], off, cn, corr,
+                                 int(bp[barrier.BR_ITER]))[:2]
+    return out, cn
+
+
+def test_barrier_leaves_a_safe_reference_alone():
+    pos = np.array([[0.0, 0.0], [12.0, 0.0]])
+    vel = np.zeros((2, 2))
+    vref = np.array([[1.0, 0.2], [1.0, -0.1]])
+    out, _ = _filter(pos, vel, vref, BarrierParams().as_array(0.0))
+    assert np.array_equal(out, vref)
+
+
+def test_barrier_projects_a_closing_pair_minimally():
+    pos = np.array([[0.0, 0.0], [3.0, 0.0]])
+    vel = np.array([[0.5, 0.0], [-0.5, 0.0]])
+    vref = vel.copy()
+    bp = BarrierParams(lag_s=0.0).as_array(0.0)
+    out, cn = _filter(pos, vel, vref, bp)
+    # one constraint per vehicle, active: result on its boundary, moved along n only
+    for i in range(2):
+        e = i
+        nx, ny, b = cn[e, :3]
+        assert out[i] @ [nx, ny] == pytest.approx(b, abs=1e-9)
+        dv = out[i] - vref[i]
+        assert abs(dv[0] * ny - dv[1] * nx) < 1e-9  # moved along the normal
+    # symmetric pair: both open the gap
+    assert out[0, 0] < vref[0, 0] and out[1, 0] > vref[1, 0]
+
+
+def test_barrier_dykstra_is_the_projection_on_two_half_planes():
+    # vehicle 0 between two neighbours closing in: the QP solution by brute force
+    pos = np.array([[0.0, 0.0], [2.5, 0.0], [0.0, 2.5]])
+    vel = np.zeros((3, 2))
+    vref = np.array([[1.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+    bp = BarrierParams(lag_s=0.0, iterations=50).as_array(0.0)
+    out, cn = _filter(pos, vel, vref, bp)
+    rows = cn[:2]
+    g = np.stack(np.meshgrid(np.linspace(-2, 2, 801), np.linspace(-2, 2, 801)), -1).reshape(-1, 2)
+    feas = (g @ rows[:, :2].T >= rows[:, 2] - 1e-12).all(axis=1)
+    best = g[feas][np.argmin(np.linalg.norm(g[feas] - vref[0], axis=1))]
+    assert np.linalg.norm(out[0] - best) < 0.01
+
+
+def test_barrier_takes_all_the_responsibility_against_a_lost_vehicle():
+    # a lost neighbour drifting at 0.4 m/s towards vehicle 0 does not do its half: 0 must
+    # keep the whole pair's closing rate at gain h (here 0.5 m/s), so it backs off
+    pos = np.array([[0.0, 0.0], [3.0, 0.0]])
+    vel = np.array([[0.0, 0.0], [-0.4, 0.0]])
+    vref = np.array([[1.0, 0.0], [0.0, 0.0]])
+    bp = BarrierParams(lag_s=0.0).as_array(0.0)
+    shared, _ = _filter(pos, vel, vref, bp)
+    alone, _ = _filter(pos, vel, vref, bp, act=np.array([True, False]))
+    assert shared[0, 0] == pytest.approx(0.25)  # n . v >= n . u^g - gain h / 2
+    assert alone[0, 0] == pytest.approx(0.1)  # n . (v - v_j) >= -gain h
+    assert alone[0, 0] - vel[1, 0] == pytest.approx(0.5)
+
+
+def test_margin_grows_with_uncertainty_and_age():
+    pos = np.array([[0.0, 0.0], [8.0, 0.0]])
+    vel = np.zeros((2, 2))
+    vref = np.array([[1.0, 0.0], [0.0, 0.0]])
+    free, _ = _filter(pos, vel, vref, BarrierParams(lag_s=0.0).as_array(0.0))
+    noisy, _ = _filter(pos, vel, vref, BarrierParams(lag_s=0.0).as_array(2.0))
+    old, _ = _filter(pos, vel, vref, BarrierParams(lag_s=0.0).as_array(0.0), age=20.0)
+    assert free[0, 0] == 1.0
+    assert noisy[0, 0] < 1.0 and old[0, 0] < 1.0
+
+
+def test_pair_sigma():
+    assert pair_sigma_m(SensingParams(gnss_noise_m=1.0)) == pytest.approx(math.sqrt(2))
+    assert pair_sigma_m(SensingParams(gnss_noise_m=1.0, relative=True,
+                                      relative_range_noise_m=0.1)) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("kw", [dict(packet_loss=1.0), dict(latency_s=0.5),
+                                dict(broadcast_hz=-1.0), dict(relative_rate_hz=0.0),
+                                dict(relative="yes")])
+def test_sensing_params_reject_bad_values(kw):
+    with pytest.raises(ScenarioError):
+        SensingParams(**kw)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-math.pi, math.pi), min_size=50, max_size=300), st.integers(0, 99))
+def test_shaped_heading_rate_and_speed_accel_are_bounded(raw, seed):
+    rp = ReferenceParams().as_array(0.25)
+    dt = 0.1
+    state = reference_state([0.0], [0.5])
+    g = np.random.default_rng(seed)
+    prev_h, prev_u = 0.0, 0.5
+    for h in raw:
+        sref = np.array([g.uniform(0.2, 1.5)])
+        href = np.array([h])
+        shape_references(sref, href, np.ones(1, bool), state, dt, rp)
+        dh = (href[0] - prev_h + math.pi) % (2 * math.pi) - math.pi
+        assert abs(dh) <= 0.8 * 0.25 * dt + 1e-12
+        assert abs(sref[0] - prev_u) <= 0.2 * dt + 1e-12
+        prev_h, prev_u = href[0], sref[0]
+
+
+def test_shaped_heading_converges_to_a_constant_reference():
+    rp = ReferenceParams().as_array(0.25)
+    state = reference_state([0.0], [1.0])
+    for _ in range(600):
+        sref = np.array([1.0])
+        href = np.array([2.0])
+        shape_references(sref, href, np.ones(1, bool), state, 0.1, rp)
+    assert href[0] == pytest.approx(2.0, abs=1e-3)
