@@ -593,8 +593,13 @@ def _shore_one(x, y, active, land_index, resolution_m, eta_m, shore_gain):
 # ----------------------------------------------------------------------------------------
 @numba.njit(cache=True, inline="always")
 def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_x, path_y,
-                  path_psi, land_index, resolution_m, current_en, vt_params, swarm_params):
-    """One guidance step for the whole swarm (Eqs. 8-18); see ``usvswarm.guidance`` for I/O."""
+                  path_psi, land_index, resolution_m, current_en, vt_params, swarm_params,
+                  s_given=None):
+    """One guidance step for the whole swarm (Eqs. 8-18); see ``usvswarm.guidance`` for I/O.
+
+    ``s_given`` (N, 2): the aggregation sums S_i when they were computed elsewhere (over
+    perceived neighbours, :mod:`usvswarm.sensing`); None or a (0, 2) array: computed here.
+    """
     n = positions.shape[0]
     speed_ref = np.zeros(n)
     heading_ref = np.empty(n)
@@ -631,7 +636,10 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
         ugy = u_star * math.sin(psi_star)
     # aggregation, Eqs. (13)-(17), saturated by Eq. (16)
     s = np.empty((n, 2))
-    interaction_sum_kernel(positions, active, swarm_params, s)
+    if s_given is not None and s_given.shape[0] == n:
+        s[:, :] = s_given
+    else:
+        interaction_sum_kernel(positions, active, swarm_params, s)
     k_sat = swarm_params[SW_KSAT]
     eta = swarm_params[SW_ETA]
     shore_gain = swarm_params[SW_SHORE_GAIN]

@@ -10,7 +10,7 @@ import numpy as np
 from usvswarm.errors import ScenarioError
 
 # indices of ReferenceParams.as_array()
-RF_ON, RF_OMEGA, RF_ZETA, RF_RATE, RF_ACCEL, RF_SPEED_ACCEL, RF_NPARAMS = range(7)
+RF_ON, RF_OMEGA, RF_ZETA, RF_RATE, RF_ACCEL, RF_SPEED_ACCEL, RF_LEAD, RF_PREDICT, RF_NPARAMS = range(9)
 
 
 @dataclass(frozen=True)
@@ -41,10 +41,13 @@ class ReferenceParams:
     rate_fraction: float = 0.8
     heading_accel_radps2: float = 0.2
     speed_accel_mps2: float = 0.2
+    predict_s: float = 1.5
 
     def __post_init__(self):
         if not isinstance(self.enabled, bool):
             raise ScenarioError(f"ReferenceParams.enabled must be true or false, got {self.enabled!r}")
+        if not (isinstance(self.predict_s, (int, float)) and 0 <= self.predict_s < 60):
+            raise ScenarioError(f"ReferenceParams.predict_s must be in [0, 60), got {self.predict_s!r}")
         for name in ("omega_radps", "zeta", "rate_fraction", "heading_accel_radps2",
                      "speed_accel_mps2"):
             v = getattr(self, name)
@@ -55,7 +58,7 @@ class ReferenceParams:
             raise ScenarioError(
                 f"ReferenceParams.rate_fraction must be <= 1, got {self.rate_fraction!r}")
 
-    def as_array(self, max_yaw_rate_radps: float) -> np.ndarray:
+    def as_array(self, max_yaw_rate_radps: float, lead_s: float = 0.0) -> np.ndarray:
         """float64 (RF_NPARAMS,) for the kernel (indices ``RF_*``)."""
         a = np.zeros(RF_NPARAMS)
         a[RF_ON] = float(self.enabled)
@@ -64,4 +67,6 @@ class ReferenceParams:
         a[RF_RATE] = self.rate_fraction * max_yaw_rate_radps
         a[RF_ACCEL] = self.heading_accel_radps2
         a[RF_SPEED_ACCEL] = self.speed_accel_mps2
+        a[RF_LEAD] = lead_s
+        a[RF_PREDICT] = self.predict_s
         return a

@@ -30,11 +30,24 @@ import numba
 import numpy as np
 
 from usvswarm.errors import SimulationError
+from usvswarm.params.reference import ReferenceParams
+from usvswarm.params.sensing import BarrierParams, SensingParams, pair_sigma_m
+from usvswarm.sensing.stage import (
+    F_BARRIER,
+    F_COMM,
+    F_NFLAGS,
+    F_PERCEIVE,
+    barrier_stage,
+    candidate_list,
+    perceive_stage,
+    workspace,
+)
 from usvswarm.guidance.swarm import SwarmParams, guidance_step, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.sim.result import SimResult
 from usvswarm.vehicles import VehicleModel, initial_state, params_array
 from usvswarm.vehicles.base import ground_velocity_one, vehicle_step
+from usvswarm.vehicles.reference import reference_state, shape_references
 
 STATUS_RUNNING = 0
 STATUS_ARRIVED = 1
@@ -124,7 +137,7 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
 @numba.njit(cache=True, inline="always")
 def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
                   land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
-                  rec, status):
+                  rec, status, sens):
     """Advance ``n_steps`` fixed steps from step index ``k0``; records every ``record_every``.
 
     Per-vehicle loops are ``prange`` (here and in the inlined guidance and vehicle kernels);
@@ -132,12 +145,32 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle].
     """
     r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
+    flags, sn_p, br_p, rf_p, seed, radius, ws, ref_state = sens
     n = state.shape[0]
     vel = np.empty((n, 2))
     meas = np.empty((n, 2))
     active = np.empty(n, np.bool_)
     bad = np.empty(n, np.bool_)
     length = path_ds * (px.shape[0] - 1)
+    staged = flags[F_PERCEIVE] or flags[F_BARRIER]
+    shaping = rf_p[0] != 0.0
+    predict = rf_p[7] if shaping else 0.0
+    lead = rf_p[6]
+    gpos = np.empty((n, 2))
+    cmd_h = np.empty(n)
+    s_given = np.empty((n if flags[F_PERCEIVE] else 0, 2))
+    acted = np.zeros(n, np.bool_)
+    offsets = np.zeros(n + 1, np.int64)
+    index = np.empty(0, np.int64)
+    ne = 0
+    p_pos = np.empty((0, 2))
+    p_vel = np.empty((0, 2))
+    p_age = np.empty(0)
+    p_ok = np.empty(0, np.bool_)
+    p_act = np.empty(0, np.bool_)
+    cn = np.empty((0, 4))
+    corr = np.empty((0, 2))
+    ws[1][0] = False  # rebuild the candidate list at the start of every chunk
     for j in range(n_steps):
         k = k0 + j
         t = k * dt
@@ -149,9 +182,36 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
             if use_noise:
                 meas[i, 0] += noise[j, i, 0]
                 meas[i, 1] += noise[j, i, 1]
+        if staged:
+            offsets, index, rebuilt = candidate_list(state[:, 0:2], radius[0], ws[0], ws[1],
+                                                     offsets, index)
+            if rebuilt or index.shape[0] != ne:
+                ne = index.shape[0]
+                p_pos = np.empty((ne, 2))
+                p_vel = np.empty((ne, 2))
+                p_age = np.empty(ne)
+                p_ok = np.empty(ne, np.bool_)
+                p_act = np.empty(ne, np.bool_)
+                cn = np.empty((ne, 4))
+                corr = np.empty((ne, 2))
+            perceive_stage(t, seed[0], state[:, 0:2], meas, vel, active, flags, sn_p, sw_p, ws,
+                           offsets, index, p_pos, p_vel, p_age, p_ok, p_act, s_given)
+        for i in numba.prange(n):
+            gpos[i, 0] = meas[i, 0] + predict * vel[i, 0]
+            gpos[i, 1] = meas[i, 1] + predict * vel[i, 1]
         s_dot, rho, nu, psi_star, sref, href, shore, arrived = guidance_step(
-            meas, vel, state[:, 2], active, s_vt[0], path_ds, px, py, ppsi, land_index, res,
-            cur12, vt_p, sw_p)
+            gpos, vel, state[:, 2], active, s_vt[0], path_ds, px, py, ppsi, land_index, res,
+            cur12, vt_p, sw_p, s_given)
+        if flags[F_BARRIER] and not arrived:
+            u_star = vt_p[3]
+            barrier_stage(meas, vel, active, u_star * math.cos(psi_star),
+                          u_star * math.sin(psi_star), cur12, vt_p[5] != 0.0, offsets, index,
+                          p_pos, p_vel, p_age, p_ok, p_act, sn_p, br_p, sw_p, cn, corr, sref,
+                          href, acted)
+        if shaping:
+            shape_references(sref, href, active, ref_state, dt, rf_p)
+        for i in numba.prange(n):
+            cmd_h[i] = href[i] + lead * ref_state[i, 1] if shaping else href[i]
         if k % record_every == 0 or arrived:
             m = r_k[0]
             if m < r_t.shape[0]:
@@ -190,7 +250,7 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
             return j
         s_new = s_vt[0] + s_dot * dt
         s_vt[0] = min(max(s_new, 0.0), length)
-        vehicle_step(model_id, state, sref, href, cur2, dt, veh_p, active)
+        vehicle_step(model_id, state, sref, cmd_h, cur2, dt, veh_p, active)
         for i in numba.prange(n):
             ok = True
             for c in range(state.shape[1]):
@@ -207,21 +267,22 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
 
 @numba.njit(cache=True)
 def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
-             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status):
+             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status,
+             sens):
     """:func:`_advance_body` on one thread (the fastest for small swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status)
+                         record_every, rec, status, sens)
 
 
 @numba.njit(cache=True, parallel=True)
 def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                       ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                      record_every, rec, status):
+                      record_every, rec, status, sens):
     """:func:`_advance_body` with its per-vehicle loops on all numba threads (large swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status)
+                         record_every, rec, status, sens)
 
 
 def _kernel_for(n: int, threads: int):
@@ -235,6 +296,45 @@ def _kernel_for(n: int, threads: int):
     if use <= 1 or n < THREADED_MIN_N:
         return _advance, current
     return _advance_threaded, use
+
+
+def _sensing_tuple(sensing, barrier, reference, swarm, model, vehicle_params, pos, state, seed):
+    """The ``sens`` tuple of the kernel: (flags, sensing, barrier, reference arrays, seed,
+    candidate radius, work space, reference-shaping state)."""
+    from usvswarm.sensing.comm import comm_state
+    from usvswarm.vehicles import default_params
+
+    n = pos.shape[0]
+    flags = np.zeros(F_NFLAGS, np.bool_)
+    flags[F_PERCEIVE] = not sensing.ideal_comm or sensing.relative
+    flags[F_BARRIER] = barrier is not None
+    flags[F_COMM] = not sensing.ideal_comm
+    sigma = pair_sigma_m(sensing)
+    br = (barrier or BarrierParams()).as_array(sigma)
+    radius = 0.0
+    if flags[F_PERCEIVE]:
+        radius = swarm.visibility_m
+    if flags[F_BARRIER]:
+        radius = max(radius, barrier.range_m)
+    radius += 3.0 * sigma  # perceived neighbours may be this much nearer than true ones
+    comm = None
+    if flags[F_COMM]:
+        comm = comm_state(n, 1.0 / sensing.broadcast_hz, seed, pos, np.zeros((n, 2)),
+                          np.ones(n, np.bool_))
+    ws = workspace(n, comm)
+    params = vehicle_params if vehicle_params is not None else default_params(model)
+    lead = 1.0 / params.heading_kp_1ps if hasattr(params, "heading_kp_1ps") else \
+        float(getattr(params, "tau_heading_s", 0.0))
+    rf = reference.as_array(float(params.max_yaw_rate_radps), lead) if reference is not None \
+        else np.zeros(9)
+    ref_state = reference_state(state[:, 2], state[:, 3])
+    return (flags, sensing.as_array(), br, rf, np.array([seed], np.int64),
+            np.array([radius]), ws, ref_state)
+
+
+def _copy_sens(sens):
+    flags, sn, br, rf, seed, radius, ws, ref_state = sens
+    return (flags, sn, br, rf, seed, radius, tuple(a.copy() for a in ws), ref_state.copy())
 
 
 def simulate(
@@ -253,11 +353,23 @@ def simulate(
     initial_speed_mps: float = 0.0,
     progress: Callable[[float], None] | None = None,
     path_table_ds_m: float = 0.5,
+    sensing: SensingParams | None = None,
+    barrier: BarrierParams | None = None,
+    reference: ReferenceParams | None = None,
+    seed: int = 0,
 ) -> SimResult:
-    """Simulate the swarm along ``path`` on ``grid`` (None = open water); see module docstring."""
+    """Simulate the swarm along ``path`` on ``grid`` (None = open water); see module docstring.
+
+    ``sensing``: what the vehicles know of each other (None: ideal, the paper's).
+    ``barrier``: the safety filter's parameters (None: the paper's law alone).
+    ``reference``: reference shaping (None: none, the raw references of Eqs. 11-16).
+    ``seed``: seeds the counter-based draws of the sensing models (packet loss,
+    relative-sensor noise, broadcast phases).
+    """
     vt = vt or VirtualTargetParams()
     swarm = swarm or SwarmParams()
     config = config or SimConfig()
+    sensing = sensing or SensingParams()
     model = VehicleModel[str(getattr(vehicle, "value", vehicle)).upper()]
     pos = np.ascontiguousarray(positions, float).reshape(-1, 2)
     n = pos.shape[0]
@@ -295,6 +407,8 @@ def simulate(
            r_k)
     status = np.zeros(3)
     s_vt = np.zeros(1)
+    sens = _sensing_tuple(sensing, barrier, reference, swarm, model, vehicle_params, pos, state,
+                          int(seed))
     use_noise = config.gps_noise_m > 0
     if use_noise and rng is None:
         raise SimulationError("gps_noise_m > 0 needs an rng")
@@ -317,7 +431,7 @@ def simulate(
                 noise = np.zeros((1, 1, 2))
             done = advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py,
                            ppsi, land_index, res, cur2, cur12, vt.as_array(), swarm.as_array(),
-                           model_id, veh_p, record_every, rec, status)
+                           model_id, veh_p, record_every, rec, status, sens)
             k += done
             if progress is not None:
                 progress(k * dt)
@@ -333,7 +447,8 @@ def simulate(
             # final sample at t_max (state after the last step)
             advance(1, k, dt, state.copy(), s_vt.copy(), loss_t, np.zeros((1, 1, 2)), False,
                     table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt.as_array(),
-                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3))
+                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3),
+                    _copy_sens(sens))
     finally:
         numba.set_num_threads(saved_threads)
     m = int(r_k[0])
