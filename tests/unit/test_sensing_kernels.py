@@ -130,8 +130,8 @@ def _filter(pos, vel, vref, bp, ug=(0.0, 0.0), act=None, age=None):
     corr = np.zeros((idx.size, 2))
     out = vref.copy()
     for i in range(n):
-        barrier.constraints(i, pos, vel, ug[0], ug[1], off, idx, p_pos, p_vel, p_age, p_ok,
-                            p_act, True, bp, cn)
+        barrier.constraints(i, pos, vel, act, ug[0], ug[1], off, idx, p_pos, p_vel, p_age,
+                            p_ok, p_act, False, True, bp, cn)
         out[i] = barrier.project(i, vref[i, 0], vref[i, 1], off, cn, corr,
                                  int(bp[barrier.BR_ITER]))[:2]
     return out, cn

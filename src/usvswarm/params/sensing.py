@@ -147,7 +147,9 @@ class BarrierParams:
         deviations (3 = 99.7 % of a Gaussian error along the line of sight).
     lag_s: the vehicle's velocity response time (s): positions are predicted lag_s ahead
         and the margin grows by closing speed x lag_s (the reference is reached late).
-    range_m: neighbours farther than this are ignored by the filter, m.
+    range_m: neighbours farther than this (perceived, plus z sigma) are ignored by the
+        filter, m: beyond collision_m + lag x 2 v_max + 2 v_max / gain a constraint cannot
+        bind at the paper's speeds (2 + 6 + 6 m).
     iterations: passes of the cyclic projection (Dykstra) over the active constraints.
     velocity_uncertainty_mps: how much a neighbour's velocity may have changed since its
         state was heard (m/s): the margin grows by this times the state's age when it is
@@ -160,7 +162,7 @@ class BarrierParams:
     gain_1ps: float = 0.5
     confidence_z: float = 3.0
     lag_s: float = 2.0
-    range_m: float = 30.0
+    range_m: float = 15.0
     iterations: int = 8
     velocity_uncertainty_mps: float = 0.5
 

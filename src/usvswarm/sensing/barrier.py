@@ -43,9 +43,13 @@ from usvswarm.params.sensing import (
 
 
 @numba.njit(cache=True, inline="always")
-def constraints(i, meas, vel, ugx, ugy, offsets, index, p_pos, p_vel, p_age, p_ok, p_act,
-                dead_reckoning, barrier, cn):
-    """Half-planes n . v >= b of vehicle i into ``cn[e] = (n_x, n_y, b, on)``; count on."""
+def constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age, p_ok,
+                p_act, direct, dead_reckoning, barrier, cn):
+    """Half-planes n . v >= b of vehicle i into ``cn[e] = (n_x, n_y, b, on)``; count on.
+
+    ``direct``: ideal sensing, neighbour j is where it measures itself (``meas[j]``,
+    ``vel[j]``, ``active[j]``, age 0) and the ``p_*`` arrays are not read.
+    """
     rng2 = barrier[BR_RANGE] ** 2
     lag = barrier[BR_LAG]
     gain = barrier[BR_GAIN]
@@ -54,14 +58,29 @@ def constraints(i, meas, vel, ugx, ugy, offsets, index, p_pos, p_vel, p_age, p_o
     m = 0
     for e in range(offsets[i], offsets[i + 1]):
         cn[e, 3] = 0.0
-        if not p_ok[e]:
-            continue
-        rx = meas[i, 0] - p_pos[e, 0]
-        ry = meas[i, 1] - p_pos[e, 1]
+        if direct:
+            j = index[e]
+            qx = meas[j, 0]
+            qy = meas[j, 1]
+            ux = vel[j, 0]
+            uy = vel[j, 1]
+            age = 0.0
+            act = active[j]
+        else:
+            if not p_ok[e]:
+                continue
+            qx = p_pos[e, 0]
+            qy = p_pos[e, 1]
+            ux = p_vel[e, 0]
+            uy = p_vel[e, 1]
+            age = p_age[e]
+            act = p_act[e]
+        rx = meas[i, 0] - qx
+        ry = meas[i, 1] - qy
         if rx * rx + ry * ry > rng2:
             continue
-        wx = vel[i, 0] - p_vel[e, 0]
-        wy = vel[i, 1] - p_vel[e, 1]
+        wx = vel[i, 0] - ux
+        wy = vel[i, 1] - uy
         rx += lag * wx
         ry += lag * wy
         d = math.sqrt(rx * rx + ry * ry)
@@ -72,12 +91,12 @@ def constraints(i, meas, vel, ugx, ugy, offsets, index, p_pos, p_vel, p_age, p_o
             nx = 1.0 if i < index[e] else -1.0
             ny = 0.0
         closing = max(0.0, -(nx * wx + ny * wy))
-        drift = dv if dead_reckoning else math.sqrt(p_vel[e, 0] ** 2 + p_vel[e, 1] ** 2)
-        h = d - (base + closing * lag + p_age[e] * drift)
-        if p_act[e]:
+        drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
+        h = d - (base + closing * lag + age * drift)
+        if act:
             b = nx * ugx + ny * ugy - 0.5 * gain * h
         else:
-            b = nx * p_vel[e, 0] + ny * p_vel[e, 1] - gain * h
+            b = nx * ux + ny * uy - gain * h
         cn[e, 0] = nx
         cn[e, 1] = ny
         cn[e, 2] = b

@@ -68,17 +68,18 @@ def perceive_stage(t, seed, true_pos, meas, vel, active, flags, sensing, swarm_p
     ring = ws[2]
     count = ws[3]
     nxt = ws[4]
+    if not flags[F_PERCEIVE]:
+        return  # ideal sensing: neighbours are read directly (``direct`` constraints)
     if flags[F_COMM]:
         broadcast(t, meas, vel, active, sensing[SN_PERIOD], ring, count, nxt)
     perceive(t, seed, true_pos, meas, vel, active, offsets, index, sensing, ring, count,
              p_pos, p_vel, p_age, p_ok, p_act)
-    if flags[F_PERCEIVE]:
-        aggregate_perceived(meas, active, offsets, index, p_pos, p_ok, p_act, swarm_params, s_out)
+    aggregate_perceived(meas, active, offsets, index, p_pos, p_ok, p_act, swarm_params, s_out)
 
 
 @numba.njit(cache=True, inline="always")
 def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos, p_vel, p_age,
-                  p_ok, p_act, sensing, barrier, swarm_params, cn, corr, speed_ref,
+                  p_ok, p_act, direct, sensing, barrier, swarm_params, cn, corr, speed_ref,
                   heading_ref, acted):
     """Filter each active vehicle's velocity reference; rewrite its speed and heading.
 
@@ -95,8 +96,8 @@ def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos,
         acted[i] = False
         if not active[i]:
             continue
-        m = constraints(i, meas, vel, ugx, ugy, offsets, index, p_pos, p_vel, p_age, p_ok, p_act,
-                        dr, barrier, cn)
+        m = constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age,
+                        p_ok, p_act, direct, dr, barrier, cn)
         if m == 0:
             continue
         cx = cur[i * stride, 0] if comp else 0.0

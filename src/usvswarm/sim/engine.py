@@ -31,7 +31,7 @@ import numpy as np
 
 from usvswarm.errors import SimulationError
 from usvswarm.params.reference import ReferenceParams
-from usvswarm.params.sensing import BarrierParams, SensingParams, pair_sigma_m
+from usvswarm.params.sensing import BR_RANGE, BarrierParams, SensingParams, pair_sigma_m
 from usvswarm.sensing.stage import (
     F_BARRIER,
     F_COMM,
@@ -187,11 +187,12 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
                                                      offsets, index)
             if rebuilt or index.shape[0] != ne:
                 ne = index.shape[0]
-                p_pos = np.empty((ne, 2))
-                p_vel = np.empty((ne, 2))
-                p_age = np.empty(ne)
-                p_ok = np.empty(ne, np.bool_)
-                p_act = np.empty(ne, np.bool_)
+                np_ = ne if flags[F_PERCEIVE] else 0
+                p_pos = np.empty((np_, 2))
+                p_vel = np.empty((np_, 2))
+                p_age = np.empty(np_)
+                p_ok = np.empty(np_, np.bool_)
+                p_act = np.empty(np_, np.bool_)
                 cn = np.empty((ne, 4))
                 corr = np.empty((ne, 2))
             perceive_stage(t, seed[0], state[:, 0:2], meas, vel, active, flags, sn_p, sw_p, ws,
@@ -206,8 +207,8 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
             u_star = vt_p[3]
             barrier_stage(meas, vel, active, u_star * math.cos(psi_star),
                           u_star * math.sin(psi_star), cur12, vt_p[5] != 0.0, offsets, index,
-                          p_pos, p_vel, p_age, p_ok, p_act, sn_p, br_p, sw_p, cn, corr, sref,
-                          href, acted)
+                          p_pos, p_vel, p_age, p_ok, p_act, not flags[F_PERCEIVE], sn_p, br_p,
+                          sw_p, cn, corr, sref, href, acted)
         if shaping:
             shape_references(sref, href, active, ref_state, dt, rf_p)
         for i in numba.prange(n):
@@ -316,6 +317,7 @@ def _sensing_tuple(sensing, barrier, reference, swarm, model, vehicle_params, po
         radius = swarm.visibility_m
     if flags[F_BARRIER]:
         radius = max(radius, barrier.range_m)
+        br[BR_RANGE] = barrier.range_m + barrier.confidence_z * sigma
     radius += 3.0 * sigma  # perceived neighbours may be this much nearer than true ones
     comm = None
     if flags[F_COMM]:
