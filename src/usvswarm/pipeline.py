@@ -14,6 +14,7 @@ import numpy as np
 
 from usvswarm.errors import MapError, PlanningError, ScenarioError
 from usvswarm.maps.grid import GridMap
+from usvswarm.params.sensing import SafetyLaw
 from usvswarm.scenario import PathKind, Scenario, dump_scenario
 
 DEFAULT_OUT = "usvswarm-out"
@@ -250,8 +251,8 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         dt_s=sc.sim.dt_s,
         t_max_s=sc.sim.t_max_s,
         record_dt_s=sc.sim.record_dt_s,
-        gps_noise_m=sc.sim.gps_noise_m,
-        gps_noise_tau_s=sc.sim.gps_noise_tau_s,
+        gps_noise_m=sc.gnss[0],
+        gps_noise_tau_s=sc.gnss[1],
         losses=tuple((lo.vehicle, lo.t_s) for lo in sc.sim.losses),
     )
     vparams = sc.vehicle.otter if vk.value == "otter" else sc.vehicle.kinematic
@@ -269,6 +270,10 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         rng=rng,
         initial_speed_mps=sc.initial.speed_mps,
         progress=progress,
+        sensing=dataclasses.replace(sc.sensing, gnss_noise_m=sc.gnss[0], gnss_tau_s=sc.gnss[1]),
+        barrier=sc.swarm.barrier if sc.swarm.safety is SafetyLaw.BARRIER else None,
+        reference=sc.vehicle.reference if sc.vehicle.reference.enabled else None,
+        seed=sc.sim.seed,
     )
 
 

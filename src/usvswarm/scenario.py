@@ -19,6 +19,8 @@ from usvswarm.config import from_dict, to_dict
 from usvswarm.errors import ScenarioError
 from usvswarm.guidance.swarm import SwarmParams
 from usvswarm.guidance.virtual_target import VirtualTargetParams
+from usvswarm.params.reference import ReferenceParams
+from usvswarm.params.sensing import SensingParams
 from usvswarm.vehicles.dynamic import OtterParams
 from usvswarm.vehicles.kinematic import KinematicParams
 
@@ -106,6 +108,7 @@ class VehicleSection:
     model: VehicleKind = VehicleKind.OTTER
     kinematic: KinematicParams = field(default_factory=KinematicParams)
     otter: OtterParams = field(default_factory=OtterParams)
+    reference: ReferenceParams = field(default_factory=ReferenceParams)
 
 
 @dataclass(frozen=True)
@@ -204,10 +207,25 @@ class Scenario:
     swarm: SwarmParams = field(default_factory=SwarmParams)
     vehicle: VehicleSection = field(default_factory=VehicleSection)
     current: CurrentSection = field(default_factory=CurrentSection)
+    sensing: SensingParams = field(default_factory=SensingParams)
     initial: InitialSection = field(default_factory=InitialSection)
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputsSection = field(default_factory=OutputsSection)
     base_dir: str = field(default=".", compare=False)
+
+    def __post_init__(self):
+        if self.sim.gps_noise_m > 0 and self.sensing.gnss_noise_m > 0:
+            raise ScenarioError(
+                "give the GNSS error once: [sensing] gnss_noise_m (sim.gps_noise_m is its "
+                f"older name), got sim.gps_noise_m = {self.sim.gps_noise_m!r} and "
+                f"sensing.gnss_noise_m = {self.sensing.gnss_noise_m!r}")
+
+    @property
+    def gnss(self) -> tuple[float, float]:
+        """(sigma_m, tau_s) of the absolute position error, from [sensing] or [sim]."""
+        if self.sensing.gnss_noise_m > 0:
+            return self.sensing.gnss_noise_m, self.sensing.gnss_tau_s
+        return self.sim.gps_noise_m, self.sim.gps_noise_tau_s
 
     def replace(self, **sections) -> Scenario:
         return dataclasses.replace(self, **sections)

@@ -61,12 +61,13 @@ Decisions on the pitfalls of ``NOTES.md``:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from enum import IntEnum
 
 import numba
 import numpy as np
 
+from usvswarm.params.sensing import BarrierParams, SafetyLaw
 from usvswarm.guidance.virtual_target import (
     VT_COMPENSATE,
     VT_SPEED,
@@ -134,6 +135,8 @@ class SwarmParams:
     speed_max_mps: float = 1.5
     use_cell_list: bool | None = None
     cell_list_above_n: int = 64
+    safety: SafetyLaw = SafetyLaw.BARRIER
+    barrier: BarrierParams = field(default_factory=BarrierParams)
 
     def __post_init__(self):
         for name in ("alpha", "beta", "eta_m", "k_sat", "visibility_m", "eps_m", "speed_max_mps"):
