@@ -20,6 +20,8 @@ from usvswarm.config import from_dict, to_dict
 from usvswarm.errors import ScenarioError
 from usvswarm.params.guidance import SwarmParams, VirtualTargetParams
 from usvswarm.params.planning import SAFETY_M_DEFAULT
+from usvswarm.params.reference import ReferenceParams
+from usvswarm.params.sensing import SensingParams
 from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation, SimConfig
 from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
 
@@ -115,6 +117,7 @@ class VehicleSection:
     model: VehicleModel = VehicleModel.OTTER
     kinematic: KinematicParams = field(default_factory=KinematicParams)
     otter: OtterParams = field(default_factory=OtterParams)
+    reference: ReferenceParams = field(default_factory=ReferenceParams)
 
 
 @dataclass(frozen=True)
@@ -225,12 +228,27 @@ class Scenario:
     swarm: SwarmParams = field(default_factory=SwarmParams)
     vehicle: VehicleSection = field(default_factory=VehicleSection)
     current: CurrentSection = field(default_factory=CurrentSection)
+    sensing: SensingParams = field(default_factory=SensingParams)
     initial: InitialSection = field(default_factory=InitialSection)
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputsSection = field(default_factory=OutputsSection)
     #: folder relative map paths are read from (internal: set by :func:`load_scenario`,
     #: never a TOML key)
     base_dir: str = field(default=".", compare=False, metadata={"toml": False})
+
+    def __post_init__(self):
+        if self.sim.gps_noise_m > 0 and self.sensing.gnss_noise_m > 0:
+            raise ScenarioError(
+                "give the GNSS error once: [sensing] gnss_noise_m (sim.gps_noise_m is its "
+                f"older name), got sim.gps_noise_m = {self.sim.gps_noise_m!r} and "
+                f"sensing.gnss_noise_m = {self.sensing.gnss_noise_m!r}")
+
+    @property
+    def gnss(self) -> tuple[float, float]:
+        """(sigma_m, tau_s) of the absolute position error, from [sensing] or [sim]."""
+        if self.sensing.gnss_noise_m > 0:
+            return self.sensing.gnss_noise_m, self.sensing.gnss_tau_s
+        return self.sim.gps_noise_m, self.sim.gps_noise_tau_s
 
     def replace(self, **sections) -> Scenario:
         return dataclasses.replace(self, **sections)

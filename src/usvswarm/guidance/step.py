@@ -109,9 +109,13 @@ def interaction_sum_kernel(positions, active, swarm_params, out):
 @numba.njit(cache=True, inline="always")
 def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m, path_x,
                              path_y, path_psi, land_index, resolution_m, current_en, vt_params,
-                             swarm_params, nb):
+                             swarm_params, nb, s_given):
     """:func:`guidance_step` keeping the Verlet state ``nb`` across steps; returns its eight
-    results and the state (pass it to the next step)."""
+    results and the state (pass it to the next step).
+
+    ``s_given`` (N, 2): the aggregation sums S_i when they were computed elsewhere (over
+    perceived neighbours, :mod:`usvswarm.sensing`); a (0, 2) array: computed here.
+    """
     n = positions.shape[0]
     speed_ref = np.zeros(n)
     heading_ref = np.empty(n)
@@ -147,8 +151,11 @@ def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_
         ugx = u_star * math.cos(psi_star)  # Eq. (12)
         ugy = u_star * math.sin(psi_star)
     # aggregation, Eqs. (13)-(17), saturated by Eq. (16)
-    s = np.empty((n, 2))
-    nb = interaction_sum_neighbours(positions, active, swarm_params, s, nb)
+    if s_given.shape[0] == n:
+        s = s_given
+    else:
+        s = np.empty((n, 2))
+        nb = interaction_sum_neighbours(positions, active, swarm_params, s, nb)
     k_sat = swarm_params[SW_KSAT]
     eta = swarm_params[SW_ETA]
     shore_gain = swarm_params[SW_SHORE_GAIN]
@@ -194,7 +201,7 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
     """
     r = guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m, path_x,
                                  path_y, path_psi, land_index, resolution_m, current_en, vt_params,
-                                 swarm_params, _empty_state())
+                                 swarm_params, _empty_state(), np.empty((0, 2)))
     return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
 
 

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from usvswarm.errors import GuidanceError
+from usvswarm.params.sensing import BarrierParams, SafetyLaw
 
 # indices of VirtualTargetParams.as_array()
 VT_K_RHO = 0
@@ -183,6 +184,12 @@ class SwarmParams:
         2.0 m (ours: about 7 steps of 0.1 s at the 1.5 m/s speed bound plus current
         between rebuilds, for 1.1-1.4 candidates per in-range pair at R = 60-18 m).
         At least ``1e-6 * visibility_m`` (rounding margin of the rebuild rule).
+    safety: how inter-vehicle safety is kept, a
+        :class:`~usvswarm.params.sensing.SafetyLaw` (TOML "barrier", "paper"). Default
+        "barrier" (ours, issue #10: the paper's law plus the uncertainty- and lag-aware
+        barrier filter, which is inactive at the paper's spacings with ideal sensing).
+    barrier: the filter's parameters (``[swarm.barrier]``), see
+        :class:`~usvswarm.params.sensing.BarrierParams`.
     use_cell_list: deprecated spelling of ``neighbours`` kept so old scenario files load:
         true = "cell-list", false = "all-pairs", absent = ``neighbours``. It is folded into
         ``neighbours`` on construction (then reads None and is never written back).
@@ -202,6 +209,8 @@ class SwarmParams:
     neighbours: NeighbourMethod = NeighbourMethod.AUTO
     cell_list_above_n: int = 64
     verlet_skin_m: float = 2.0
+    safety: SafetyLaw = SafetyLaw.BARRIER
+    barrier: BarrierParams = field(default_factory=BarrierParams)
     use_cell_list: bool | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
