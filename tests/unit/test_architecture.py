@@ -46,7 +46,7 @@ ALLOWED: dict[str, set[str]] = {
     "guidance": FOUNDATION | {"params", "maps", "planning", "environment", "sensing",
                               "traffic"},
     "sim": FOUNDATION | {"params", "maps", "planning", "environment", "vehicles", "sensing",
-                         "traffic", "guidance"},
+                         "traffic", "guidance", "viz"},
     "metrics": FOUNDATION | {"params", "maps", "planning", "environment", "sim"},
     "scenario": FOUNDATION | {"config", "params", "data"},
     "export": FOUNDATION | {"fileio", "config", "params", "maps", "planning", "sim", "metrics",
@@ -72,16 +72,13 @@ LAZY_ONLY: set[tuple[str, str]] = {
     ("pipeline", "viz"), ("pipeline", "export"), ("sweep", "viz"), ("sweep", "export"),
     ("cli", "viz"), ("cli", "export"), ("cli", "sweep"), ("cli", "pipeline"),
     ("cli", "sim"), ("cli", "maps"), ("cli", "planning"),
+    # SimResult.plot() hands off to viz (STYLE rule 6: results have a .plot() delegating)
+    ("sim", "viz"),
 }
 #: Known violations on this branch, each with who removes it. Ignored by the two tests above;
 #: :func:`test_pending_exceptions_still_exist` fails once one is gone, so the list only
 #: shrinks. The lead empties it at merge.
-PENDING_EDGES: dict[tuple[str, str], str] = {
-    ("usvswarm.params.guidance", "usvswarm.guidance.swarm"): "TEMP shim (guidance helper)",
-    ("usvswarm.params.guidance", "usvswarm.guidance.virtual_target"): "TEMP shim (guidance)",
-    ("usvswarm.sim.result", "usvswarm.viz.figures"): "metrics/figures cycle (vizmetrics)",
-    ("usvswarm.viz.sweep_figures", "usvswarm.sweep"): "sweep/viz cycle (sweep helper)",
-}
+PENDING_EDGES: dict[tuple[str, str], str] = {}
 #: no module imports these (``cli`` is the top; the root package is the public front)
 NOBODY_IMPORTS = {"cli"}
 
@@ -345,8 +342,6 @@ def test_checker_catches_a_forbidden_and_an_eager_import(tmp_path):
     assert any("fake.top:1 imports fake.high at module level" in b for b in bad)
 
 
-@pytest.mark.xfail(strict=False, reason="until params.guidance lands (the TEMP shim "
-                   "re-exports the guidance parameters from the numba modules)")
 def test_light_imports():
     """Loading a scenario, the CLI, ``usvswarm --help`` and ``scenario show`` compile and
     load no kernel and no heavy back end (fresh interpreter)."""

@@ -155,7 +155,7 @@ class LandCache:
             return None
         import shapely
 
-        from usvswarm.maps.coastline import polygon_parts
+        from usvswarm.maps.polygons import polygon_parts
 
         return polygon_parts(shapely.clip_by_rect(parts, *bbox))
 

@@ -61,7 +61,7 @@ class SensingParams:
     latency_s: delivery delay of each message (s).
     packet_loss: probability that a given receiver misses a given message (0-1),
         independent per receiver and message.
-    radio_range_m: messages are heard only within this range (m); ``inf`` = unlimited.
+    radio_range_m: messages are heard only within this range (m); absent = unlimited.
     dead_reckoning: extrapolate a neighbour's last heard position by its last heard
         velocity times the message's age (else hold it).
     """
@@ -76,7 +76,7 @@ class SensingParams:
     broadcast_hz: float = 0.0
     latency_s: float = 0.0
     packet_loss: float = 0.0
-    radio_range_m: float = math.inf
+    radio_range_m: float | None = None
     dead_reckoning: bool = True
 
     def __post_init__(self):
@@ -84,8 +84,10 @@ class SensingParams:
         for name in ("gnss_noise_m", "gnss_tau_s", "relative_range_noise_m",
                      "relative_bearing_noise_deg", "broadcast_hz", "latency_s"):
             _check(c, name, getattr(self, name))
-        for name in ("relative_rate_hz", "relative_range_m", "radio_range_m"):
+        for name in ("relative_rate_hz", "relative_range_m"):
             _check(c, name, getattr(self, name), strict=True)
+        if self.radio_range_m is not None:
+            _check(c, "radio_range_m", self.radio_range_m, strict=True)
         _check(c, "packet_loss", self.packet_loss, hi=1.0)
         if self.packet_loss >= 1.0:
             raise ScenarioError(f"{c}.packet_loss must be < 1 (1 = no message ever heard), "
@@ -94,7 +96,7 @@ class SensingParams:
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(f"{c}.{name} must be true or false, got {getattr(self, name)!r}")
         if self.broadcast_hz == 0 and (self.latency_s > 0 or self.packet_loss > 0
-                                       or math.isfinite(self.radio_range_m)):
+                                       or self.radio_range_m is not None):
             raise ScenarioError(f"{c}: latency_s, packet_loss and radio_range_m need a radio: "
                                 "set broadcast_hz > 0")
 
@@ -122,7 +124,7 @@ class SensingParams:
         a[SN_PERIOD] = 1.0 / self.broadcast_hz if self.broadcast_hz > 0 else 0.0
         a[SN_LATENCY] = self.latency_s
         a[SN_LOSS] = self.packet_loss
-        a[SN_RADIO_RANGE] = self.radio_range_m
+        a[SN_RADIO_RANGE] = math.inf if self.radio_range_m is None else self.radio_range_m
         a[SN_DEAD_RECKONING] = float(self.dead_reckoning)
         return a
 
