@@ -27,6 +27,12 @@ from usvswarm.maps.grid import GeoReference
 SAFETY_M = 72.0
 
 
+@pytest.fixture(autouse=True)
+def _private_land_cache(monkeypatch, tmp_path):
+    """Each test its own land-polygon cache: no hit from earlier runs, nothing left in ~/.cache."""
+    monkeypatch.setenv("USVSWARM_CACHE_DIR", str(tmp_path / "usvswarm-cache"))
+
+
 @pytest.fixture(scope="module")
 def pmh():
     return portsmouth()
