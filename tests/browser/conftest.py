@@ -40,8 +40,9 @@ def chromium_executable() -> str | None:
     return None
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser():
+    """Chromium for one test module: stopped before other folders' tests (asyncio, Dask)."""
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
