@@ -182,3 +182,12 @@ safety_m = 0.0
     row = execute_run(run, None, None, plan)
     assert row["status"] is RunStatus.ERROR and row["success"] is False
     assert row["error"] == f"{type(plan).__name__}: {plan}"
+
+
+def test_warm_up_loads_the_run_path():
+    import sys
+
+    from usvswarm.sweep.worker import warm_up
+
+    assert warm_up(("kinematic",)) >= 0.0
+    assert "usvswarm.metrics" in sys.modules and "usvswarm.sim.engine" in sys.modules

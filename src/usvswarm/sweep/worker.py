@@ -79,7 +79,8 @@ def plan_task(sc):
 
 def warm_up(vehicle_models: tuple[str, ...] = ()) -> float:
     """Load a worker's imports and compiled kernels (numba caches) before its first run: a
-    tiny open-water run per vehicle model. Returns the seconds it took."""
+    tiny open-water run per vehicle model (so no run is charged the worker's start-up).
+    Returns the seconds it took."""
     t0 = time.perf_counter()
     _single_thread_numba()
     from usvswarm import pipeline
@@ -91,7 +92,10 @@ def warm_up(vehicle_models: tuple[str, ...] = ()) -> float:
             "planner": {"start_m": [10.0, 10.0], "goal_m": [70.0, 30.0], "safety_m": 0.0},
             "initial": {"n_vehicles": 2, "spacing_m": 8.0},
             "vehicle": {"model": model},
-            "sim": {"t_max_s": 2.0},
+            # correlated GNSS noise and a current: their code paths (scipy.signal, the
+            # time-cost search) load here too
+            "sim": {"t_max_s": 2.0, "gps_noise_m": 0.5, "gps_noise_tau_s": 5.0},
+            "current": {"east_mps": 0.05},
         }, "warm-up")
         pipeline.run_scenario(tiny, ".", write=False)
     return time.perf_counter() - t0
