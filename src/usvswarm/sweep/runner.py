@@ -168,13 +168,12 @@ def _connect(client, scheduler, workers):
     return client, client, cluster
 
 
-def _submit_warm_up(client, todo, token: str) -> list:
-    """One :func:`warm_up` task pinned to each worker, ahead of everything else (a failure is
-    ignored: it shows again in the runs)."""
+def _warm_up_workers(client, todo) -> None:
+    """:func:`warm_up` on every worker at once (``Client.run``), before any plan or run is
+    submitted, so the plan tasks then spread over idle workers. A failure is ignored: it
+    shows again in the runs."""
     models = tuple(sorted({r.scenario.vehicle.model.name.lower() for r in todo}))
-    return [client.submit(warm_up, models, workers=[addr], allow_other_workers=False,
-                          pure=False, priority=100, key=f"usvswarm-warm-up-{i}-{token}")
-            for i, addr in enumerate(client.scheduler_info()["workers"])]
+    client.run(warm_up, models, on_error="return")
 
 
 def _submit_plans(client, todo, token: str) -> dict:
@@ -201,9 +200,8 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
     token = uuid.uuid4().hex[:8]
     try:
         plans: dict = {}
-        warm: list = []
         if run_fn is None:
-            warm = _submit_warm_up(client, todo, token)
+            _warm_up_workers(client, todo)
             plans = _submit_plans(client, todo, token)
         futures = {}
         for run in todo:
@@ -232,8 +230,6 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
                 bar.set_postfix(done=counts[RunStatus.OK], failed=counts[RunStatus.ERROR],
                                 refresh=False)
                 bar.update(1)
-        for f in warm:  # held until now: a released task would be cancelled before it ran
-            f.release()
     finally:
         if bar is not None:
             bar.close()

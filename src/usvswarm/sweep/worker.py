@@ -89,11 +89,11 @@ def warm_up(vehicle_models: tuple[str, ...] = ()) -> float:
     for model in vehicle_models:
         tiny = scenario_from_dict({
             "map": {"source": "open-water", "resolution_m": 2.0, "size_px": [40, 40]},
-            "planner": {"start_m": [10.0, 10.0], "goal_m": [70.0, 30.0], "safety_m": 0.0},
+            # given waypoints: no A* here (plans are computed in their own tasks)
+            "path": {"waypoints_m": [[10.0, 10.0], [70.0, 30.0]]},
             "initial": {"n_vehicles": 2, "spacing_m": 8.0},
             "vehicle": {"model": model},
-            # correlated GNSS noise and a current: their code paths (scipy.signal, the
-            # time-cost search) load here too
+            # correlated GNSS noise and a current: their code paths (scipy.signal) load too
             "sim": {"t_max_s": 2.0, "gps_noise_m": 0.5, "gps_noise_tau_s": 5.0},
             "current": {"east_mps": 0.05},
         }, "warm-up")
