@@ -31,11 +31,12 @@ scenario, the run table and a fingerprint: a non-empty DIR of another sweep is r
 of the same sweep needs ``--resume``; an ``flock`` keeps two sweeps out of one folder.
 
 A run *succeeds* when it arrived with no collision and no grounding; a run that raised is
-recorded with ``status = "error"`` (type and message) and counts as not successful. The plan
-(A*, waypoints, smooth path) is cached per worker process on the planning inputs, so the
-seeds and the swarm axes of one map/route/current share one A* search. Each row has the
-run's whole wall time in the worker (``wall_time_s``) and the simulation's
-(``sim_wall_time_s``).
+recorded with ``status = "error"`` (type and message) and counts as not successful. Each
+distinct plan (A*, waypoints, smooth path) is computed once per sweep, in its own Dask task,
+and handed to the runs that share its planning inputs (the seeds and swarm axes of one
+map/route/current); the workers load their imports and compiled kernels before the first
+run. So each row's ``wall_time_s`` is the run's own whole wall time in the worker and
+``sim_wall_time_s`` the simulation's part of it.
 
 The package, in the order a run flows through it:
 
