@@ -22,7 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from usvswarm.errors import ScenarioError
-from usvswarm.vehicles import VehicleModel
+from usvswarm.params.vehicles import VehicleModel
 
 
 @dataclass(frozen=True)
