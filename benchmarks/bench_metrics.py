@@ -1,0 +1,80 @@
+"""Benchmark: metrics of a run against the run's own simulation, measured in the same process.
+
+Run:  python benchmarks/bench_metrics.py --repeats 5 [--vehicles 3]
+
+Plans the built-in Portsmouth scenario once, then per repeat simulates it
+(``run_scenario(..., write=False)``: the sweep path) and times ``compute_metrics`` on the
+result, against the per-instant implementation it replaced (one KD-tree per recorded
+instant, kept in tests/unit/test_metrics_reference.py) for the pair metrics. Prints medians
+and the ratios to the simulation time measured in the same run (timings on a shared
+machine are noisy; the ratios are what to compare). The issue 12 target: metrics under
+10 % of the simulation time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+
+def _per_instant_pairs(positions, eta_m, collision_m) -> int:
+    """The pair metrics as computed before (a Python loop over the recorded instants)."""
+    from scipy.spatial import cKDTree
+
+    T = positions.shape[0]
+    for k in range(T):
+        cKDTree(positions[k]).query(positions[k], k=2)
+    events = 0
+    for r in (2.0 * eta_m, collision_m):
+        previous: set = set()
+        for k in range(T):
+            pairs = cKDTree(positions[k]).query_pairs(r, output_type="ndarray")
+            current = set(map(tuple, pairs.tolist()))
+            events += len(current - previous)
+            previous = current
+    return events
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--vehicles", type=int, default=3)
+    args = ap.parse_args(argv)
+
+    from usvswarm.metrics import compute_metrics, count_pair_events, pair_distance_stats
+    from usvswarm.pipeline import plan_scenario, run_scenario
+    from usvswarm.scenario import load_scenario
+
+    sc = load_scenario("portsmouth").with_vehicles(args.vehicles)
+    plan = plan_scenario(sc)
+    run_scenario(sc, ".", write=False, plan=plan)  # warm-up (numba cache, imports)
+    sim, met, pairs_new, pairs_old = [], [], [], []
+    for _ in range(max(args.repeats, 1)):
+        o = run_scenario(sc, ".", write=False, plan=plan)
+        sim.append(o.metrics["sim_wall_time_s"])
+        r, eta, col = o.result, sc.swarm.eta_m, sc.outputs.collision_m
+        t0 = time.perf_counter()
+        compute_metrics(r, plan.grid, plan.path, eta_m=eta, collision_m=col)
+        t1 = time.perf_counter()
+        pair_distance_stats(r.positions)
+        count_pair_events(r.positions, 2 * eta, count_initial=False)
+        count_pair_events(r.positions, col)
+        t2 = time.perf_counter()
+        _per_instant_pairs(r.positions, eta, col)
+        t3 = time.perf_counter()
+        met.append(t1 - t0)
+        pairs_new.append(t2 - t1)
+        pairs_old.append(t3 - t2)
+    s, m = statistics.median(sim), statistics.median(met)
+    pn, po = statistics.median(pairs_new), statistics.median(pairs_old)
+    T, N = o.result.positions.shape[:2]
+    print(f"Portsmouth, N = {N}, T = {T} recorded instants, medians of {len(sim)}")
+    print(f"  simulation           {1e3 * s:8.1f} ms")
+    print(f"  compute_metrics      {1e3 * m:8.1f} ms  = {m / s:6.1%} of the simulation")
+    print(f"  pair metrics (now)   {1e3 * pn:8.1f} ms  = {pn / s:6.1%}")
+    print(f"  pair metrics (loop)  {1e3 * po:8.1f} ms  = {po / s:6.1%}  ({po / pn:.0f}x slower)")
+
+
+if __name__ == "__main__":
+    main()
