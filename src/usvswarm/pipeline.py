@@ -344,23 +344,28 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
     files.update(write_plan_outputs(plan, out, figure=False))
     files["map.npy"] = write_npy(out / "map.npy", plan.grid.land)
     files["path.csv"] = write_path_csv(plan.path, out)
-    frame = result.to_frame()
-    from usvswarm.fileio import atomic_write
-
-    files["trajectories.csv"] = atomic_write(
-        out / "trajectories.csv", lambda p: frame.to_csv(p, index=False, float_format="%.6f")
-    )
+    files["trajectories.csv"] = out / "trajectories.csv"  # written by _write_outputs
     files["metrics.json"] = write_json(out / "metrics.json", metrics)
-    files.update(_write_figures_and_exports(sc, plan, result, metrics, out,
-                                            animate if animate is not None else sc.outputs.animate))
+    files.update(_write_outputs(sc, plan, result, metrics, out,
+                                animate if animate is not None else sc.outputs.animate))
     return RunOutcome(out, plan, result, metrics, files)
 
 
+def write_trajectories_csv(result, out: Path) -> Path:
+    """``trajectories.csv``: one row per (t, vehicle), the columns of ``SimResult.to_frame``."""
+    from usvswarm.fileio import atomic_write
+
+    frame = result.to_frame()
+    return atomic_write(out / "trajectories.csv",
+                        lambda p: frame.to_csv(p, index=False, float_format="%.6f"))
+
+
 # --------------------------------------------------------------------------------------
-# figures, report, animation and exports of a run folder
-#: Run figures a second process draws (after the exports) while this one draws the map
-#: figures (plan, tracks, formations) and the tracking panels: about half the CPU time each.
-_CHILD_FIGURES = ("speed_refs", "separation", "shore_clearance", "cross_track")
+# trajectories, figures, report, animation and exports of a run folder
+#: Run figures a second process draws (after trajectories.csv and the exports) while this one
+#: draws the map figures (plan, tracks, formations) and the time series of the vehicles:
+#: about half the CPU time each (measured on the demo).
+_CHILD_FIGURES = ("speed_refs", "separation", "shore_clearance")
 
 #: What a forked output worker inherits from this process (nothing large is pickled).
 _FORKED: dict = {}
@@ -383,9 +388,9 @@ def _second_process_pays() -> bool:
 
 
 def _forked_outputs(names: tuple, export: bool) -> dict:
-    """In the forked worker: the exports, then the run figures ``names``."""
+    """In the forked worker: trajectories.csv, the exports (which read it), the figures."""
     st = _FORKED
-    done: dict = {}
+    done: dict = {"trajectories.csv": write_trajectories_csv(st["result"], st["out"])}
     if export:
         from usvswarm.export import export_run
 
@@ -403,13 +408,13 @@ def _run_figures(st: dict, names) -> dict:
                             separation=st["separation"], shore=st["shore"], only=names)
 
 
-def _write_figures_and_exports(sc: Scenario, plan: Plan, result, metrics: dict, out: Path,
-                               animate: bool) -> dict:
-    """plan.png, the run figures, report.html, the animation and the exports.
+def _write_outputs(sc: Scenario, plan: Plan, result, metrics: dict, out: Path,
+                   animate: bool) -> dict:
+    """trajectories.csv, plan.png, the run figures, report.html, the animation, the exports.
 
     The metrics series the figures draw are computed here (viz draws, metrics derives). When
-    a second core pays, a forked worker writes the exports and half of the figures while
-    this process draws the rest; the files are the same as in one process.
+    a second core pays, a forked worker writes trajectories.csv, the exports and some of the
+    figures while this process draws the rest; the files are the same as in one process.
     """
     files: dict = {}
     draw = sc.outputs.figures or sc.outputs.report
@@ -427,17 +432,16 @@ def _write_figures_and_exports(sc: Scenario, plan: Plan, result, metrics: dict, 
     child_names = _CHILD_FIGURES if draw else ()
     pool = None
     future = None
-    if (export or draw) and _second_process_pays():
+    if (draw or export) and _second_process_pays():
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        if draw:  # both processes draw: import matplotlib once, before the fork
-            import matplotlib.backends.backend_agg  # noqa: F401
-            import matplotlib.figure  # noqa: F401
         _FORKED.clear()
-        _FORKED.update(st, out=out)
+        _FORKED.update(st, result=result, out=out)
         pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork"))
         future = pool.submit(_forked_outputs, child_names, export)
+    else:
+        files["trajectories.csv"] = write_trajectories_csv(result, out)
     try:
         if sc.outputs.figures:
             from usvswarm.viz.canvas import save_figure
@@ -448,6 +452,8 @@ def _write_figures_and_exports(sc: Scenario, plan: Plan, result, metrics: dict, 
             mine = tuple(n for n in RUN_FIGURES if future is None or n not in child_names)
             figs = _run_figures(st, mine)
         forked = future.result() if future is not None else {}
+        if "trajectories.csv" in forked:
+            files["trajectories.csv"] = forked["trajectories.csv"]
         if draw:
             figs.update(forked.get("figures", {}))
             figs = {n: figs[n] for n in RUN_FIGURES if n in figs}
