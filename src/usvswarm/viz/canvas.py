@@ -132,9 +132,7 @@ def check_result(result) -> tuple[int, int]:
 
 def masked_positions(result) -> np.ndarray:
     """(T, N, 2) positions with NaN where a vehicle is inactive (its track ends at the loss)."""
-    pos = np.array(result.positions, float)
-    pos[~np.asarray(result.active, bool)] = np.nan
-    return pos
+    return result.while_active(result.positions)
 
 
 def time_stride(n_samples: int, max_samples: int) -> np.ndarray:

@@ -23,10 +23,9 @@ from usvswarm.viz.canvas import (
 
 
 def masked(result, values) -> np.ndarray:
-    """``values`` (T, N) as floats, NaN where the vehicle no longer responds."""
-    out = np.array(values, float)
-    out[~np.asarray(result.active, bool)] = np.nan
-    return out
+    """``values`` (T, N) as floats, NaN where the vehicle no longer responds (the one rule
+    for control quantities, ``SimResult.while_active``)."""
+    return result.while_active(values)
 
 
 def _nanmedian_rows(a: np.ndarray) -> np.ndarray:
