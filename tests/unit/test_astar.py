@@ -324,7 +324,7 @@ def test_free_space_heuristic_is_exact_and_consistent(c_en):
 
 
 def test_mask_stats_analytic_cases():
-    from usvswarm.planning.search_choice import LengthSearch, mask_stats
+    from usvswarm.planning.search_choice import LengthSearch, mask_stats, sampled_columns
 
     open_water = np.ones((100, 120), bool)
     st = mask_stats(open_water)
@@ -338,7 +338,7 @@ def test_mask_stats_analytic_cases():
     wall[:, 50:60] = False  # a wall 10 wide across the map: every row run is 10 < 16 cells,
     st = mask_stats(wall)  # every column run is 100 cells
     rows = np.unique(np.linspace(0, 99, 64).astype(int))
-    cols = np.unique(np.linspace(0, 119, 64).astype(int))
+    cols = sampled_columns(120)
     n_long = 100 * np.count_nonzero((cols >= 50) & (cols < 60))
     n_short = 10 * rows.size
     assert st.blocked_fraction == pytest.approx((n_long + n_short) / (rows.size * 120 + cols.size * 100))

@@ -37,7 +37,12 @@ from usvswarm.planning.cost import (
 from usvswarm.planning.flatgrid import WS_LOCK, pad_flat, pad_flat_float, trace, workspace
 from usvswarm.planning.jps import jps_kernel
 from usvswarm.planning.octile_astar import octile_astar_kernel
-from usvswarm.planning.search_choice import LengthSearch, MaskStats, bucket_budget, mask_stats
+from usvswarm.planning.search_choice import (
+    LengthSearch,
+    MaskStats,
+    bucket_budget,
+    padded_stats,
+)
 from usvswarm.planning.time_cost import (
     TimeHeuristic,
     astar_time_kernel,
@@ -268,7 +273,7 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
     if s == t:
         return AStarResult(np.array([s], dtype=np.int64), 0.0, q.unit, 0)
     if q.model == CostModel.LENGTH and search is None:
-        search = (stats if stats is not None else mask_stats(mask)).search
+        search = (stats if stats is not None else padded_stats(free, h, w)).search
 
     with WS_LOCK:
         ws = workspace(free.shape[0])
@@ -425,7 +430,8 @@ def plan_route(
     cached = grid._cache.get(key)
     if cached is None:
         mask = traversable_mask(grid, safety)
-        cached = (mask, pad_flat(mask), mask_stats(mask))
+        free = pad_flat(mask)
+        cached = (mask, free, padded_stats(free, *mask.shape))
         grid._cache[key] = cached
     mask, free, stats = cached
     s = _check_endpoint(grid, mask, safety, "start", start_xy)

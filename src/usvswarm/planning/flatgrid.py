@@ -80,10 +80,11 @@ class Workspace:
 
     def __init__(self, size: int):
         self.g = np.empty(size, dtype=np.float64)
-        self.parent = np.empty(size, dtype=np.int64)
+        idx = np.int32 if size < 2**31 else np.int64  # node indices: int32 unless huge
+        self.parent = np.empty(size, dtype=idx)
         self.stamp = np.zeros(size, dtype=np.int32)
         self.heap = np.empty((max(1024, size // 16), 3), dtype=np.float64)
-        self.pool = np.empty((max(1024, size // 64), 2), dtype=np.int64)
+        self.pool = np.empty((max(1024, size // 64), 2), dtype=idx)
         self.qid = 0
 
     def next_base(self) -> int:

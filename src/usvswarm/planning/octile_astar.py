@@ -40,7 +40,7 @@ _RING = _NB - 1
 
 @numba.njit(cache=True)
 def _grow(pool):
-    new = np.empty((2 * pool.shape[0], 2), dtype=np.int64)
+    new = np.empty((2 * pool.shape[0], 2), dtype=pool.dtype)
     new[: pool.shape[0]] = pool
     return new
 

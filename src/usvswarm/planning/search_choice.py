@@ -12,8 +12,8 @@ way, and the map says which wins:
   jump-point search scans each open run to its end from every jump point.
 
 The statistic is the share of blocked cells that lie in straight blocked runs of at least
-:data:`LONG_RUN_CELLS` cells, measured along up to 64 evenly spaced rows and 64 columns
-(O(64 (H + W)) work, so it costs nothing next to a query and needs no cache). Measured on
+:data:`LONG_RUN_CELLS` cells, measured along up to 64 evenly spaced rows and 64 columns (8 blocks of 8)
+(O(64 (H + W)) reads of the padded grid, tens of microseconds: no cache needed). Measured on
 the families of ``benchmarks/bench_planner.py`` it is 0.0 for open water, rocks and noise,
 about 0.4 for a maze of rooms with 2-cell walls and above 0.9 for coasts and islands.
 """
@@ -23,9 +23,10 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-__all__ = ["LengthSearch", "MaskStats", "bucket_budget", "mask_stats"]
+__all__ = ["LengthSearch", "MaskStats", "bucket_budget", "mask_stats", "padded_stats"]
 
 #: A blocked run at least this long (cells) counts as a long obstacle.
 LONG_RUN_CELLS = 16
@@ -75,27 +76,62 @@ def bucket_budget(octile_cells: float) -> int:
     return int(BUDGET_PER_CELL * octile_cells) + BUDGET_BASE
 
 
-def _runs(blocked: np.ndarray) -> tuple[int, int]:
-    """(blocked cells, blocked cells in runs >= LONG_RUN_CELLS) along the rows of a 2-D
-    bool array."""
-    h, w = blocked.shape
-    padded = np.zeros((h, w + 2), dtype=np.int8)
-    padded[:, 1:-1] = blocked
-    d = np.diff(padded.ravel())
-    starts = np.flatnonzero(d == 1)
-    ends = np.flatnonzero(d == -1)
-    lengths = ends - starts
-    return int(lengths.sum()), int(lengths[lengths >= LONG_RUN_CELLS].sum())
+@numba.njit(cache=True)
+def _sampled_runs(free, wp, rows, cols, h, long_len):
+    """(blocked cells, blocked cells in runs >= long_len) along the padded rows ``rows`` and
+    padded columns ``cols`` of the padded flat grid ``free`` (interior cells only).
+
+    Branch-free per cell (noise would defeat branch prediction); a run ends at a free cell,
+    and each scan line ends at the blocked border, which is not counted."""
+    n = 0
+    n_long = 0
+    for r in rows:
+        run = 0
+        for i in range(r * wp + 1, r * wp + wp - 1):
+            b = 1 - np.int64(free[i])
+            end = (1 - b) * run
+            n_long += end * (end >= long_len)
+            n += b
+            run = (run + 1) * b
+        n_long += run * (run >= long_len)
+    runs = np.zeros(cols.size, dtype=np.int64)  # columns scanned row by row (cache order)
+    for r in range(1, h + 1):
+        row = r * wp
+        for j in range(cols.size):
+            b = 1 - np.int64(free[row + cols[j]])
+            end = (1 - b) * runs[j]
+            n_long += end * (end >= long_len)
+            n += b
+            runs[j] = (runs[j] + 1) * b
+    for j in range(cols.size):
+        n_long += runs[j] * (runs[j] >= long_len)
+    return n, n_long
+
+
+def sampled_columns(w: int) -> np.ndarray:
+    """The (unpadded) columns :func:`padded_stats` scans: 8 evenly spaced blocks of 8
+    adjacent columns (few cache lines per row), or every column of a narrow mask."""
+    if w <= _SAMPLES:
+        return np.arange(w, dtype=np.int64)
+    starts = np.linspace(0, w - 8, _SAMPLES // 8).astype(np.int64)
+    return np.unique((starts[:, None] + np.arange(8)[None, :]).ravel())
+
+
+def padded_stats(free: np.ndarray, h: int, w: int) -> MaskStats:
+    """:class:`MaskStats` of a (H, W) mask given as its padded flat grid (see
+    :func:`usvswarm.planning.flatgrid.pad_flat`), from up to 64 evenly spaced rows and the
+    columns of :func:`sampled_columns`."""
+    rows = np.unique(np.linspace(0, h - 1, min(h, _SAMPLES)).astype(np.int64)) + 1
+    cols = sampled_columns(w) + 1
+    n, n_long = _sampled_runs(free, w + 2, rows, cols, h, LONG_RUN_CELLS)
+    cells = rows.size * w + cols.size * h
+    return MaskStats(n / cells, n_long / n if n else 0.0)
 
 
 def mask_stats(mask: np.ndarray) -> MaskStats:
     """:class:`MaskStats` of a (H, W) bool traversable mask (up to 64 rows and 64 columns)."""
-    h, w = mask.shape
-    rows = np.unique(np.linspace(0, h - 1, min(h, _SAMPLES)).astype(np.int64))
-    cols = np.unique(np.linspace(0, w - 1, min(w, _SAMPLES)).astype(np.int64))
-    n_r, long_r = _runs(~mask[rows, :])
-    n_c, long_c = _runs(~mask[:, cols].T)
-    n = n_r + n_c
-    cells = rows.size * w + cols.size * h
-    return MaskStats(n / cells, (long_r + long_c) / n if n else 0.0)
+    from usvswarm.planning.flatgrid import pad_flat
+
+    m = np.asarray(mask, dtype=bool)
+    return padded_stats(pad_flat(m), m.shape[0], m.shape[1])
 
