@@ -26,15 +26,11 @@ import numpy as np
 from usvswarm.errors import BlockedEndpointError, NoPathError, PlanningError
 from usvswarm.params.planning import SAFETY_M_DEFAULT
 from usvswarm.planning.cost import (
-    MOVES_RC,
     check_current,
     check_speed,
-    move_costs,
-    move_directions_en,
-    move_lengths_m,
     traversable_mask,
 )
-from usvswarm.planning.flatgrid import WS_LOCK, pad_flat, pad_flat_float, trace, workspace
+from usvswarm.planning.flatgrid import WS_LOCK, pad_flat, trace, workspace
 from usvswarm.planning.jps import jps_kernel
 from usvswarm.planning.octile_astar import octile_astar_kernel
 from usvswarm.planning.search_choice import (
@@ -43,13 +39,7 @@ from usvswarm.planning.search_choice import (
     bucket_budget,
     padded_stats,
 )
-from usvswarm.planning.time_cost import (
-    TimeHeuristic,
-    astar_time_kernel,
-    free_space_vertices,
-    gridded_lower_costs,
-    time_heuristic,
-)
+from usvswarm.planning.time_cost import TimeHeuristic, free_space_vertices, time_cost_search
 
 __all__ = [
     "AStarResult",
@@ -62,10 +52,7 @@ __all__ = [
 ]
 
 SQRT2 = math.sqrt(2.0)
-_DROW = np.ascontiguousarray(MOVES_RC[:, 0])
-_DCOL = np.ascontiguousarray(MOVES_RC[:, 1])
 
-_BUCKETS_PER_MOVE = 1e6  # time-cost heap keys: buckets per cheapest move (merges rounding ties)
 
 # names of the pre-split module kept importable (tests of private names)
 _free_space_vertices = free_space_vertices
@@ -282,8 +269,10 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
             found, gcost, expanded = _length_search(free, wp, start, goal, s, t, search, ws,
                                                     base)
         else:
-            found, gcost, expanded, ws.heap = _time_search(free, wp, start, goal, q, res, ws,
-                                                           base, heuristic)
+            found, gcost, expanded, ws.heap = time_cost_search(
+                free, wp, start, goal, res, q.speed, ws, base, heuristic,
+                current_en=q.current, u_e=q.u_e, v_n=q.v_n, field_speed_max=q.mask_speed_max,
+            )
         if not found:
             raise NoPathError(
                 f"no admissible path from cell (row {s[0]}, col {s[1]}) to cell "
@@ -319,45 +308,6 @@ def _length_search(free, wp, start, goal, s, t, search: LengthSearch, ws, base):
         free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap
     )
     return found, gcost, expanded_jps + (expanded if search != LengthSearch.JPS else 0)
-
-
-def _time_search(free, wp, start, goal, q: _Query, res, ws, base, heuristic):
-    """Run the travel-time A* of a current query on a held workspace."""
-    dir8 = move_directions_en()
-    len8 = move_lengths_m(res)
-    empty = np.empty(0, dtype=np.float64)
-    if q.model == CostModel.UNIFORM_CURRENT:
-        cost8 = move_costs(res, q.current, q.speed)
-        fu = fv = empty
-        # |c| < V makes every direction feasible, so all 8 costs are finite
-        if heuristic == TimeHeuristic.NONE:
-            hverts, hscale = time_heuristic(None, 0.0)
-        elif heuristic == TimeHeuristic.EUCLIDEAN:
-            vmax = q.speed + float(np.hypot(q.current[0], q.current[1]))
-            hverts, hscale = time_heuristic(None, res / vmax)
-        else:
-            hverts, hscale = time_heuristic(cost8)
-    else:
-        fu = pad_flat_float(q.u_e)
-        fv = pad_flat_float(q.v_n)
-        if heuristic == TimeHeuristic.LP_DUAL:
-            free2d = free.reshape(-1, wp)[1:-1, 1:-1].view(bool)
-            lower = gridded_lower_costs(q.u_e[free2d], q.v_n[free2d], q.speed, res)
-            hverts, hscale = time_heuristic(lower)
-        elif heuristic == TimeHeuristic.EUCLIDEAN:
-            hverts, hscale = time_heuristic(None, res / (q.speed + q.mask_speed_max))
-        else:
-            hverts, hscale = time_heuristic(None, 0.0)
-        cost8 = np.zeros(8)
-    # buckets of 1/16 of the cheapest move any current allows
-    if q.model == CostModel.UNIFORM_CURRENT:
-        min_cost = float(cost8.min())
-    else:
-        min_cost = res / (q.speed + q.mask_speed_max)
-    return astar_time_kernel(
-        free, wp, start, goal, _DROW, _DCOL, cost8, dir8, len8, fu, fv, q.speed, hverts, hscale,
-        _BUCKETS_PER_MOVE / min_cost, ws.g, ws.parent, ws.stamp, base, ws.heap,
-    )
 
 
 # ---------------------------------------------------------------------------------------

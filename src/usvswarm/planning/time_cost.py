@@ -22,7 +22,8 @@ import math
 import numba
 import numpy as np
 
-from usvswarm.planning.cost import MOVES_RC, move_directions_en, move_lengths_m
+from usvswarm.planning.cost import MOVES_RC, move_costs, move_directions_en, move_lengths_m
+from usvswarm.planning.flatgrid import pad_flat_float
 from usvswarm.planning.heap import heap_grow, heap_pop, heap_push
 
 __all__ = [
@@ -30,8 +31,13 @@ __all__ = [
     "astar_time_kernel",
     "free_space_vertices",
     "gridded_lower_costs",
+    "time_cost_search",
     "time_heuristic",
 ]
+
+_DROW = np.ascontiguousarray(MOVES_RC[:, 0])
+_DCOL = np.ascontiguousarray(MOVES_RC[:, 1])
+_BUCKETS_PER_MOVE = 1e6  # heap keys: buckets per cheapest move (merges rounding ties)
 
 class TimeHeuristic(enum.IntEnum):
     """Heuristic of the travel-time A* (the default is the tightest; the others exist to
@@ -228,3 +234,43 @@ def time_heuristic(lower_costs: np.ndarray | None, scale_s_per_cell: float = 0.0
     if lower_costs is None:
         return np.empty((0, 2)), float(scale_s_per_cell) * _H_SHRINK
     return free_space_vertices(np.asarray(lower_costs, float)), _H_SHRINK
+
+
+def time_cost_search(free, wp, start, goal, res, speed, ws, base,
+                     heuristic: TimeHeuristic = TimeHeuristic.LP_DUAL, *, current_en=None,
+                     u_e=None, v_n=None, field_speed_max: float = 0.0):
+    """Travel-time A* on a held workspace ``ws`` (see :mod:`usvswarm.planning.flatgrid`)
+    with a uniform current ``current_en`` (east, north) m/s, or a gridded one ``u_e``,
+    ``v_n`` (H, W) m/s, zero off the traversable cells, whose largest speed there is
+    ``field_speed_max``. Returns (found, g_goal s, expanded, heap)."""
+    dir8 = move_directions_en()
+    len8 = move_lengths_m(res)
+    empty = np.empty(0, dtype=np.float64)
+    if current_en is not None:
+        cost8 = move_costs(res, current_en, speed)
+        fu = fv = empty
+        # |c| < V makes every direction feasible, so all 8 costs are finite
+        if heuristic == TimeHeuristic.NONE:
+            hverts, hscale = time_heuristic(None, 0.0)
+        elif heuristic == TimeHeuristic.EUCLIDEAN:
+            hverts, hscale = time_heuristic(None, res / (speed + float(np.hypot(*current_en))))
+        else:
+            hverts, hscale = time_heuristic(cost8)
+        min_cost = float(cost8.min())
+    else:
+        cost8 = np.zeros(8)
+        fu = pad_flat_float(u_e)
+        fv = pad_flat_float(v_n)
+        if heuristic == TimeHeuristic.LP_DUAL:
+            free2d = free.reshape(-1, wp)[1:-1, 1:-1].view(bool)
+            hverts, hscale = time_heuristic(gridded_lower_costs(u_e[free2d], v_n[free2d],
+                                                                speed, res))
+        elif heuristic == TimeHeuristic.EUCLIDEAN:
+            hverts, hscale = time_heuristic(None, res / (speed + field_speed_max))
+        else:
+            hverts, hscale = time_heuristic(None, 0.0)
+        min_cost = res / (speed + field_speed_max)  # the cheapest move any cell allows
+    return astar_time_kernel(
+        free, wp, start, goal, _DROW, _DCOL, cost8, dir8, len8, fu, fv, speed, hverts, hscale,
+        _BUCKETS_PER_MOVE / min_cost, ws.g, ws.parent, ws.stamp, base, ws.heap,
+    )
