@@ -365,3 +365,20 @@ def test_gridded_lower_costs_bound_every_move():
         vg = cd[ok] + np.sqrt(disc[ok])
         cost = l8[k] / vg[vg > 0]
         assert cost.min() >= lower[k] * (1 - 1e-12)
+
+
+def test_cost_unit_is_one_enum_with_the_file_strings():
+    import json
+
+    from usvswarm.errors import PlanningError
+    from usvswarm.planning.astar import CostUnit
+
+    r = astar(np.ones((3, 3), bool), (0, 0), (2, 2), 1.0)
+    assert r.cost_unit is CostUnit.METRES and r.cost_unit == "m"
+    assert json.dumps({"cost_unit": r.cost_unit}) == '{"cost_unit": "m"}'
+    assert f"{r.cost_unit}" == "m"
+    c = astar(np.ones((3, 3), bool), (0, 0), (2, 2), 1.0, current_en=(0.0, 0.0), speed_mps=2.0)
+    assert c.cost_unit is CostUnit.SECONDS and c.cost == pytest.approx(r.cost / 2.0)
+    assert AStarResult(r.cells, 1.0, "s", 0).cost_unit is CostUnit.SECONDS
+    with pytest.raises(PlanningError, match="cost_unit must be one of"):
+        AStarResult(r.cells, 1.0, "km", 0)
