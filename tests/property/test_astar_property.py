@@ -252,11 +252,13 @@ def test_every_length_search_equals_dijkstra(case, search):
 
 
 @SETTINGS
-@given(st.one_of(maps(), wall_maps()), st.integers(0, 5))
-def test_budget_handover_equals_dijkstra(case, budget):
-    """The bucket A* out of budget after 0-5 expansions hands over to jump-point search."""
+@given(st.one_of(maps(), wall_maps()), st.integers(0, 5), st.sampled_from([0, 1, 3, 10**9]))
+def test_budget_handovers_equal_dijkstra(case, budget, budget_jps):
+    """The bucket A* out of budget after 0-5 expansions hands over to jump-point search,
+    which hands back to the bucket A* after 0-3 jump points (or finishes)."""
     trav, s, t = case
-    with mock.patch("usvswarm.planning.astar.bucket_budget", lambda _: budget):
+    with mock.patch("usvswarm.planning.astar.bucket_budget", lambda _: budget), \
+            mock.patch("usvswarm.planning.astar.jps_budget", lambda _: budget_jps):
         _run_search(trav, s, t, LengthSearch.OCTILE_THEN_JPS)
 
 

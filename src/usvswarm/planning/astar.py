@@ -37,6 +37,7 @@ from usvswarm.planning.search_choice import (
     LengthSearch,
     MaskStats,
     bucket_budget,
+    jps_budget,
     padded_stats,
 )
 from usvswarm.planning.time_cost import TimeHeuristic, free_space_vertices, time_cost_search
@@ -290,24 +291,34 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
 
 
 def _length_search(free, wp, start, goal, s, t, search: LengthSearch, ws, base):
-    """Run the length search ``search`` on a held workspace: (found, g cells, expanded)."""
-    if search != LengthSearch.JPS:
-        if search == LengthSearch.OCTILE_THEN_JPS:
-            dr, dc = abs(s[0] - t[0]), abs(s[1] - t[1])
-            budget = bucket_budget(max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc))
-        else:
-            budget = -1
+    """Run the length search ``search`` on a held workspace: (found, g cells, expanded).
+
+    ``OCTILE_THEN_JPS``: the bucket A* within :func:`bucket_budget` expansions, then
+    jump-point search within :func:`jps_budget`, then the bucket A* to the end (each phase
+    from scratch; ``expanded`` sums them)."""
+    g64 = ws.g.view(np.int64)
+    if search == LengthSearch.OCTILE_ASTAR:
         status, gcost, expanded, ws.pool = octile_astar_kernel(
-            free, wp, start, goal, ws.g.view(np.int64), ws.parent, ws.stamp, base, ws.pool,
-            budget,
-        )
-        if status >= 0:
-            return status == 1, gcost, expanded
-        base = ws.next_base()  # budget spent: jump-point search from scratch
-    found, gcost, expanded_jps, ws.heap = jps_kernel(
-        free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap
-    )
-    return found, gcost, expanded_jps + (expanded if search != LengthSearch.JPS else 0)
+            free, wp, start, goal, g64, ws.parent, ws.stamp, base, ws.pool, -1)
+        return status == 1, gcost, expanded
+    if search == LengthSearch.JPS:
+        status, gcost, expanded, ws.heap = jps_kernel(
+            free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap, -1)
+        return status == 1, gcost, expanded
+    dr, dc = abs(s[0] - t[0]), abs(s[1] - t[1])
+    d = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+    status, gcost, spent, ws.pool = octile_astar_kernel(
+        free, wp, start, goal, g64, ws.parent, ws.stamp, base, ws.pool, bucket_budget(d))
+    if status < 0:
+        status, gcost, expanded, ws.heap = jps_kernel(
+            free, wp, start, goal, ws.g, ws.parent, ws.stamp, ws.next_base(), ws.heap,
+            jps_budget(d))
+        spent += expanded
+    if status < 0:
+        status, gcost, expanded, ws.pool = octile_astar_kernel(
+            free, wp, start, goal, g64, ws.parent, ws.stamp, ws.next_base(), ws.pool, -1)
+        spent += expanded
+    return status == 1, gcost, spent
 
 
 # ---------------------------------------------------------------------------------------

@@ -82,8 +82,9 @@ def octile(dr, dc):
 
 
 @numba.njit(cache=True)
-def jps_kernel(free, wp, start, goal, g, parent, stamp, base, heap):
-    """Jump-point search. Returns (found, g_goal cells-units, expanded, heap)."""
+def jps_kernel(free, wp, start, goal, g, parent, stamp, base, heap, budget):
+    """Jump-point search, giving up after ``budget`` expansions (< 0: no limit). Returns
+    (status, g_goal cells-units, expanded, heap), status 1 found, 0 no path, -1 budget spent."""
     gr, gc = goal // wp, goal % wp
     seen = base
     closed = base + 1
@@ -103,7 +104,9 @@ def jps_kernel(free, wp, start, goal, g, parent, stamp, base, heap):
         stamp[p] = closed
         expanded += 1
         if p == goal:
-            return True, gp, expanded, heap
+            return 1, gp, expanded, heap
+        if expanded > budget >= 0:
+            return -1, np.inf, expanded, heap
         r, c = p // wp, p % wp
         # successors' directions (pruned by the incoming direction)
         m = 0
@@ -171,6 +174,6 @@ def jps_kernel(free, wp, start, goal, g, parent, stamp, base, heap):
                 if n == heap.shape[0]:
                     heap = heap_grow(heap)
                 n = heap_push(heap, n, ng + octile(jr - gr, jc - gc), ng, jp)
-    return False, np.inf, expanded, heap
+    return 0, np.inf, expanded, heap
 
 

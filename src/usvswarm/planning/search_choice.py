@@ -11,6 +11,14 @@ way, and the map says which wins:
   bucket A* (:mod:`~usvswarm.planning.octile_astar`) expands few cells at O(1) each, while
   jump-point search scans each open run to its end from every jump point.
 
+On maps with long obstacles the front end still starts with the bucket A*, within a budget
+of expansions proportional to the query's octile distance (:func:`bucket_budget`): a query
+that does not meet the obstacles is done before jump-point search would have crossed the
+open water. Out of budget, jump-point search runs, within a budget of jump points
+(:func:`jps_budget`); if small obstacles besides the long ones (a mooring field off a
+coast) make it stop everywhere, the bucket A* finishes the query without limit. Each
+phase starts from scratch and is exact, so the answer is the optimum whichever finishes.
+
 The statistic is the share of blocked cells that lie in straight blocked runs of at least
 :data:`LONG_RUN_CELLS` cells, measured along up to 64 evenly spaced rows and 64 columns (8 blocks of 8)
 (O(64 (H + W)) reads of the padded grid, tens of microseconds: no cache needed). Measured on
@@ -26,7 +34,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-__all__ = ["LengthSearch", "MaskStats", "bucket_budget", "mask_stats", "padded_stats"]
+__all__ = ["LengthSearch", "MaskStats", "bucket_budget", "jps_budget", "mask_stats", "padded_stats"]
 
 #: A blocked run at least this long (cells) counts as a long obstacle.
 LONG_RUN_CELLS = 16
@@ -35,6 +43,9 @@ LONG_RUN_SHARE_JPS = 0.25
 #: Expansions per cell of octile distance, and a base, of :func:`bucket_budget`.
 BUDGET_PER_CELL = 16
 BUDGET_BASE = 1024
+#: Jump points per cell of octile distance, and a base, of :func:`jps_budget`.
+JPS_BUDGET_PER_CELL = 1
+JPS_BUDGET_BASE = 256
 _SAMPLES = 64
 
 
@@ -43,7 +54,8 @@ class LengthSearch(enum.IntEnum):
 
     JPS = 0  #: jump-point search (:mod:`usvswarm.planning.jps`)
     OCTILE_ASTAR = 1  #: bucket-queue A* (:mod:`usvswarm.planning.octile_astar`)
-    #: bucket A* with a budget of :func:`bucket_budget` expansions, then jump-point search
+    #: bucket A* within :func:`bucket_budget` expansions, then jump-point search within
+    #: :func:`jps_budget`, then the bucket A* without limit
     OCTILE_THEN_JPS = 2
 
 
@@ -74,6 +86,16 @@ def bucket_budget(octile_cells: float) -> int:
     :data:`BUDGET_BASE`. A query that needs more floods a detour, where jump points win;
     one that needs fewer is done before jump-point search would have crossed its map."""
     return int(BUDGET_PER_CELL * octile_cells) + BUDGET_BASE
+
+
+def jps_budget(octile_cells: float) -> int:
+    """Jump points the jump-point search may expand (after the bucket A* spent its budget)
+    before the bucket A* takes over without limit: :data:`JPS_BUDGET_PER_CELL` per cell of
+    octile distance plus :data:`JPS_BUDGET_BASE`. Around long obstacles it needs far fewer
+    jump points than cells of distance; among many small ones (a mooring field off a
+    coast) each scan stops at every obstacle, jump points outnumber the cells and every
+    expansion scans long runs of water: then the bucket A* is faster."""
+    return int(JPS_BUDGET_PER_CELL * octile_cells) + JPS_BUDGET_BASE
 
 
 @numba.njit(cache=True)
