@@ -12,8 +12,8 @@ way, and the map says which wins:
   jump-point search scans each open run to its end from every jump point.
 
 On maps with long obstacles the front end still starts with the bucket A*, within a budget
-of expansions proportional to the query's octile distance (:func:`bucket_budget`): a query
-that does not meet the obstacles is done before jump-point search would have crossed the
+of two expansions per cell of the query's octile distance (:func:`bucket_budget`): a query
+that does not meet the obstacles is done before jump-point search would have scanned the
 open water. Out of budget, jump-point search runs, within a budget of jump points
 (:func:`jps_budget`); if small obstacles besides the long ones (a mooring field off a
 coast) make it stop everywhere, the bucket A* finishes the query without limit. Each
@@ -41,8 +41,8 @@ LONG_RUN_CELLS = 16
 #: Jump-point search when at least this share of the blocked cells is in long runs.
 LONG_RUN_SHARE_JPS = 0.25
 #: Expansions per cell of octile distance, and a base, of :func:`bucket_budget`.
-BUDGET_PER_CELL = 16
-BUDGET_BASE = 1024
+BUDGET_PER_CELL = 2
+BUDGET_BASE = 256
 #: Jump points per cell of octile distance, and a base, of :func:`jps_budget`.
 JPS_BUDGET_PER_CELL = 1
 JPS_BUDGET_BASE = 256
@@ -83,8 +83,11 @@ class MaskStats:
 def bucket_budget(octile_cells: float) -> int:
     """Expansions the bucket A* may spend before jump-point search takes over, for a query
     whose octile distance is ``octile_cells``: :data:`BUDGET_PER_CELL` per cell plus
-    :data:`BUDGET_BASE`. A query that needs more floods a detour, where jump points win;
-    one that needs fewer is done before jump-point search would have crossed its map."""
+    :data:`BUDGET_BASE`. A query that misses the obstacles needs about one expansion per
+    cell (the heuristic is exact along its path) and is done before jump-point search would
+    have scanned the open water; one that needs more meets a detour, where jump points win
+    (the budget spent is then a small fraction of a flooding A*'s work).
+    """
     return int(BUDGET_PER_CELL * octile_cells) + BUDGET_BASE
 
 
