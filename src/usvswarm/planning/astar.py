@@ -26,25 +26,21 @@ import numpy as np
 from usvswarm.errors import BlockedEndpointError, NoPathError, PlanningError
 from usvswarm.params.planning import SAFETY_M_DEFAULT
 from usvswarm.planning.cost import (
-    MOVES_RC,
     check_current,
     check_speed,
-    move_costs,
-    move_directions_en,
-    move_lengths_m,
     traversable_mask,
 )
-from usvswarm.planning.flatgrid import WS_LOCK, pad_flat, pad_flat_float, trace, workspace
+from usvswarm.planning.flatgrid import WS_LOCK, pad_flat, trace, workspace
 from usvswarm.planning.jps import jps_kernel
 from usvswarm.planning.octile_astar import octile_astar_kernel
-from usvswarm.planning.search_choice import LengthSearch, MaskStats, bucket_budget, mask_stats
-from usvswarm.planning.time_cost import (
-    TimeHeuristic,
-    astar_time_kernel,
-    free_space_vertices,
-    gridded_lower_costs,
-    time_heuristic,
+from usvswarm.planning.search_choice import (
+    LengthSearch,
+    MaskStats,
+    bucket_budget,
+    jps_budget,
+    padded_stats,
 )
+from usvswarm.planning.time_cost import TimeHeuristic, free_space_vertices, time_cost_search
 
 __all__ = [
     "AStarResult",
@@ -57,10 +53,7 @@ __all__ = [
 ]
 
 SQRT2 = math.sqrt(2.0)
-_DROW = np.ascontiguousarray(MOVES_RC[:, 0])
-_DCOL = np.ascontiguousarray(MOVES_RC[:, 1])
 
-_BUCKETS_PER_MOVE = 1e6  # time-cost heap keys: buckets per cheapest move (merges rounding ties)
 
 # names of the pre-split module kept importable (tests of private names)
 _free_space_vertices = free_space_vertices
@@ -268,7 +261,7 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
     if s == t:
         return AStarResult(np.array([s], dtype=np.int64), 0.0, q.unit, 0)
     if q.model == CostModel.LENGTH and search is None:
-        search = (stats if stats is not None else mask_stats(mask)).search
+        search = (stats if stats is not None else padded_stats(free, h, w)).search
 
     with WS_LOCK:
         ws = workspace(free.shape[0])
@@ -277,8 +270,10 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
             found, gcost, expanded = _length_search(free, wp, start, goal, s, t, search, ws,
                                                     base)
         else:
-            found, gcost, expanded, ws.heap = _time_search(free, wp, start, goal, q, res, ws,
-                                                           base, heuristic)
+            found, gcost, expanded, ws.heap = time_cost_search(
+                free, wp, start, goal, res, q.speed, ws, base, heuristic,
+                current_en=q.current, u_e=q.u_e, v_n=q.v_n, field_speed_max=q.mask_speed_max,
+            )
         if not found:
             raise NoPathError(
                 f"no admissible path from cell (row {s[0]}, col {s[1]}) to cell "
@@ -296,63 +291,34 @@ def _astar_padded(free, mask, s, t, res, current_en, speed_mps, current_field, *
 
 
 def _length_search(free, wp, start, goal, s, t, search: LengthSearch, ws, base):
-    """Run the length search ``search`` on a held workspace: (found, g cells, expanded)."""
-    if search != LengthSearch.JPS:
-        if search == LengthSearch.OCTILE_THEN_JPS:
-            dr, dc = abs(s[0] - t[0]), abs(s[1] - t[1])
-            budget = bucket_budget(max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc))
-        else:
-            budget = -1
+    """Run the length search ``search`` on a held workspace: (found, g cells, expanded).
+
+    ``OCTILE_THEN_JPS``: the bucket A* within :func:`bucket_budget` expansions, then
+    jump-point search within :func:`jps_budget`, then the bucket A* to the end (each phase
+    from scratch; ``expanded`` sums them)."""
+    g64 = ws.g.view(np.int64)
+    if search == LengthSearch.OCTILE_ASTAR:
         status, gcost, expanded, ws.pool = octile_astar_kernel(
-            free, wp, start, goal, ws.g.view(np.int64), ws.parent, ws.stamp, base, ws.pool,
-            budget,
-        )
-        if status >= 0:
-            return status == 1, gcost, expanded
-        base = ws.next_base()  # budget spent: jump-point search from scratch
-    found, gcost, expanded_jps, ws.heap = jps_kernel(
-        free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap
-    )
-    return found, gcost, expanded_jps + (expanded if search != LengthSearch.JPS else 0)
-
-
-def _time_search(free, wp, start, goal, q: _Query, res, ws, base, heuristic):
-    """Run the travel-time A* of a current query on a held workspace."""
-    dir8 = move_directions_en()
-    len8 = move_lengths_m(res)
-    empty = np.empty(0, dtype=np.float64)
-    if q.model == CostModel.UNIFORM_CURRENT:
-        cost8 = move_costs(res, q.current, q.speed)
-        fu = fv = empty
-        # |c| < V makes every direction feasible, so all 8 costs are finite
-        if heuristic == TimeHeuristic.NONE:
-            hverts, hscale = time_heuristic(None, 0.0)
-        elif heuristic == TimeHeuristic.EUCLIDEAN:
-            vmax = q.speed + float(np.hypot(q.current[0], q.current[1]))
-            hverts, hscale = time_heuristic(None, res / vmax)
-        else:
-            hverts, hscale = time_heuristic(cost8)
-    else:
-        fu = pad_flat_float(q.u_e)
-        fv = pad_flat_float(q.v_n)
-        if heuristic == TimeHeuristic.LP_DUAL:
-            free2d = free.reshape(-1, wp)[1:-1, 1:-1].view(bool)
-            lower = gridded_lower_costs(q.u_e[free2d], q.v_n[free2d], q.speed, res)
-            hverts, hscale = time_heuristic(lower)
-        elif heuristic == TimeHeuristic.EUCLIDEAN:
-            hverts, hscale = time_heuristic(None, res / (q.speed + q.mask_speed_max))
-        else:
-            hverts, hscale = time_heuristic(None, 0.0)
-        cost8 = np.zeros(8)
-    # buckets of 1/16 of the cheapest move any current allows
-    if q.model == CostModel.UNIFORM_CURRENT:
-        min_cost = float(cost8.min())
-    else:
-        min_cost = res / (q.speed + q.mask_speed_max)
-    return astar_time_kernel(
-        free, wp, start, goal, _DROW, _DCOL, cost8, dir8, len8, fu, fv, q.speed, hverts, hscale,
-        _BUCKETS_PER_MOVE / min_cost, ws.g, ws.parent, ws.stamp, base, ws.heap,
-    )
+            free, wp, start, goal, g64, ws.parent, ws.stamp, base, ws.pool, -1)
+        return status == 1, gcost, expanded
+    if search == LengthSearch.JPS:
+        status, gcost, expanded, ws.heap = jps_kernel(
+            free, wp, start, goal, ws.g, ws.parent, ws.stamp, base, ws.heap, -1)
+        return status == 1, gcost, expanded
+    dr, dc = abs(s[0] - t[0]), abs(s[1] - t[1])
+    d = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+    status, gcost, spent, ws.pool = octile_astar_kernel(
+        free, wp, start, goal, g64, ws.parent, ws.stamp, base, ws.pool, bucket_budget(d))
+    if status < 0:
+        status, gcost, expanded, ws.heap = jps_kernel(
+            free, wp, start, goal, ws.g, ws.parent, ws.stamp, ws.next_base(), ws.heap,
+            jps_budget(d))
+        spent += expanded
+    if status < 0:
+        status, gcost, expanded, ws.pool = octile_astar_kernel(
+            free, wp, start, goal, g64, ws.parent, ws.stamp, ws.next_base(), ws.pool, -1)
+        spent += expanded
+    return status == 1, gcost, spent
 
 
 # ---------------------------------------------------------------------------------------
@@ -425,7 +391,8 @@ def plan_route(
     cached = grid._cache.get(key)
     if cached is None:
         mask = traversable_mask(grid, safety)
-        cached = (mask, pad_flat(mask), mask_stats(mask))
+        free = pad_flat(mask)
+        cached = (mask, free, padded_stats(free, *mask.shape))
         grid._cache[key] = cached
     mask, free, stats = cached
     s = _check_endpoint(grid, mask, safety, "start", start_xy)
