@@ -13,6 +13,7 @@ import numpy as np
 from usvswarm.errors import PlanningError
 from usvswarm.geometry import wrap_angle
 from usvswarm.planning.path_protocol import PathTable
+from usvswarm.validate import positive
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)  # 8-point Gauss-Legendre on [-1, 1]
 
@@ -184,13 +185,8 @@ def _curv(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
 
 
 def _positive(v, name: str) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise PlanningError(f"{name} must be a positive number, got {v!r}") from None
-    if not np.isfinite(f) or f <= 0:
-        raise PlanningError(f"{name} must be a positive number, got {v!r}")
-    return f
+    """``v`` as a positive float, else :class:`PlanningError` (the shared validator)."""
+    return positive(name, v, error=PlanningError)
 
 
 def _as_count(n, name: str) -> int:
