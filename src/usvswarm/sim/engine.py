@@ -367,7 +367,10 @@ def _sensing_tuple(sensing, barrier, reference, swarm, model, vehicle_params, po
         rf = reference.as_array(float(params.max_yaw_rate_radps), lead)
     else:
         rf = np.zeros(RF_NPARAMS)
-    ref_state = reference_state(state[:, 2], state[:, 3])
+    # the shaped speed starts inside the reference bounds, so it stays there while the
+    # guidance's references do (it moves towards them monotonically)
+    ref_state = reference_state(state[:, 2], np.clip(state[:, 3], swarm.speed_min_mps,
+                                                      swarm.speed_max_mps))
     return (flags, sensing.as_array(), br, rf, np.array([seed], np.int64),
             np.array([radius]), ws, ref_state)
 
