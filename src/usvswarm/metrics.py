@@ -126,4 +126,8 @@ def compute_metrics(
             }
         )
     out["per_vehicle"] = per_vehicle
+    if "traffic" in result.extras:  # ships (usvswarm.traffic.metrics)
+        from usvswarm.traffic.metrics import traffic_metrics
+
+        out.update(traffic_metrics(result, collision_m=collision_m))
     return out

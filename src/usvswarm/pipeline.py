@@ -255,6 +255,11 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         losses=tuple((lo.vehicle, lo.t_s) for lo in sc.sim.losses),
     )
     vparams = sc.vehicle.otter if vk.value == "otter" else sc.vehicle.kinematic
+    traffic = None
+    if sc.traffic.has_traffic:  # ships (usvswarm.traffic)
+        from usvswarm.traffic.ships import build_traffic
+
+        traffic = build_traffic(sc.traffic, plan.grid, sc.base_dir)
     return simulate(
         plan.path,
         plan.grid,
@@ -269,6 +274,8 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         rng=rng,
         initial_speed_mps=sc.initial.speed_mps,
         progress=progress,
+        traffic=traffic,
+        traffic_params=sc.traffic,
     )
 
 
@@ -350,6 +357,10 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
     files["trajectories.csv"] = atomic_write(
         out / "trajectories.csv", lambda p: frame.to_csv(p, index=False, float_format="%.6f")
     )
+    if "traffic" in result.extras:  # ships.csv (usvswarm.traffic)
+        ships = result.extras["traffic"].to_frame(result.t)
+        files["ships.csv"] = atomic_write(
+            out / "ships.csv", lambda p: ships.to_csv(p, index=False, float_format="%.6f"))
     files["metrics.json"] = write_json(out / "metrics.json", metrics)
     if sc.outputs.figures or sc.outputs.report:
         from usvswarm.viz.figures import make_run_figures

@@ -19,10 +19,12 @@ from usvswarm.config import from_dict, to_dict
 from usvswarm.errors import ScenarioError
 from usvswarm.guidance.swarm import SwarmParams
 from usvswarm.guidance.virtual_target import VirtualTargetParams
+from usvswarm.params.traffic import TrafficSection
 from usvswarm.vehicles.dynamic import OtterParams
 from usvswarm.vehicles.kinematic import KinematicParams
 
-BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000")
+BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000",
+                     "portsmouth-ferry", "portsmouth-inbound")
 
 
 class PathKind(enum.Enum):
@@ -207,6 +209,7 @@ class Scenario:
     initial: InitialSection = field(default_factory=InitialSection)
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputsSection = field(default_factory=OutputsSection)
+    traffic: TrafficSection = field(default_factory=TrafficSection)
     base_dir: str = field(default=".", compare=False)
 
     def replace(self, **sections) -> Scenario:

@@ -69,6 +69,7 @@ import numpy as np
 
 from usvswarm.guidance.virtual_target import (
     VT_COMPENSATE,
+    VT_NPARAMS,
     VT_SPEED,
     GuidanceError,
     VirtualTargetParams,
@@ -623,12 +624,15 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
         bx, by, bvx, bvy, s_m, path_ds_m, path_x, path_y, path_psi, vt_params
     )
     u_star = vt_params[VT_SPEED]
+    psi_g = psi_star
+    if vt_params.shape[0] > VT_NPARAMS and math.isfinite(vt_params[VT_NPARAMS]):
+        psi_g = vt_params[VT_NPARAMS]  # course held for COLREGs (usvswarm.sim.traffic_hooks)
     if arrived:
         ugx = 0.0
         ugy = 0.0
     else:
-        ugx = u_star * math.cos(psi_star)  # Eq. (12)
-        ugy = u_star * math.sin(psi_star)
+        ugx = u_star * math.cos(psi_g)  # Eq. (12)
+        ugy = u_star * math.sin(psi_g)
     # aggregation, Eqs. (13)-(17), saturated by Eq. (16)
     s = np.empty((n, 2))
     interaction_sum_kernel(positions, active, swarm_params, s)

@@ -30,9 +30,10 @@ import numba
 import numpy as np
 
 from usvswarm.errors import SimulationError
-from usvswarm.guidance.swarm import SwarmParams, guidance_step, land_lookup
+from usvswarm.guidance.swarm import SW_SPEED_MAX, SW_SPEED_MIN, SwarmParams, guidance_step, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.sim.result import SimResult
+from usvswarm.traffic.domain import ship_repulsion_kernel
 from usvswarm.vehicles import VehicleModel, initial_state, params_array
 from usvswarm.vehicles.base import ground_velocity_one, vehicle_step
 
@@ -124,12 +125,14 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
 @numba.njit(cache=True, inline="always")
 def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
                   land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
-                  rec, status):
+                  rec, status, ships, ship_dom, ship_gain):
     """Advance ``n_steps`` fixed steps from step index ``k0``; records every ``record_every``.
 
     Per-vehicle loops are ``prange`` (here and in the inlined guidance and vehicle kernels);
     sums over vehicles (barycentre) stay serial, so both entry points give identical numbers.
     ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle].
+    ``ships`` (n_steps, S, 4) ship states per step and ``ship_dom`` (S, 2) their domains for
+    the last-resort repulsion (S = 0: no ships, nothing changes).
     """
     r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
     n = state.shape[0]
@@ -137,6 +140,7 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     meas = np.empty((n, 2))
     active = np.empty(n, np.bool_)
     bad = np.empty(n, np.bool_)
+    in_domain = np.empty(n, np.bool_)
     length = path_ds * (px.shape[0] - 1)
     for j in range(n_steps):
         k = k0 + j
@@ -152,6 +156,9 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
         s_dot, rho, nu, psi_star, sref, href, shore, arrived = guidance_step(
             meas, vel, state[:, 2], active, s_vt[0], path_ds, px, py, ppsi, land_index, res,
             cur12, vt_p, sw_p)
+        if ships.shape[1] > 0:  # traffic: ship domains, outside the saturation
+            ship_repulsion_kernel(meas, active, ships[j], ship_dom, ship_gain, sw_p[SW_SPEED_MIN],
+                                  sw_p[SW_SPEED_MAX], sref, href, in_domain)
         if k % record_every == 0 or arrived:
             m = r_k[0]
             if m < r_t.shape[0]:
@@ -207,21 +214,22 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
 
 @numba.njit(cache=True)
 def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
-             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status):
+             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status,
+             ships, ship_dom, ship_gain):
     """:func:`_advance_body` on one thread (the fastest for small swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status)
+                         record_every, rec, status, ships, ship_dom, ship_gain)
 
 
 @numba.njit(cache=True, parallel=True)
 def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                       ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                      record_every, rec, status):
+                      record_every, rec, status, ships, ship_dom, ship_gain):
     """:func:`_advance_body` with its per-vehicle loops on all numba threads (large swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status)
+                         record_every, rec, status, ships, ship_dom, ship_gain)
 
 
 def _kernel_for(n: int, threads: int):
@@ -253,8 +261,15 @@ def simulate(
     initial_speed_mps: float = 0.0,
     progress: Callable[[float], None] | None = None,
     path_table_ds_m: float = 0.5,
+    traffic=None,
+    traffic_params=None,
 ) -> SimResult:
-    """Simulate the swarm along ``path`` on ``grid`` (None = open water); see module docstring."""
+    """Simulate the swarm along ``path`` on ``grid`` (None = open water); see module docstring.
+
+    ``traffic``: a :class:`usvswarm.traffic.ships.Traffic` and ``traffic_params`` its
+    :class:`usvswarm.params.traffic.TrafficSection` (COLREGs decisions between chunks, see
+    :mod:`usvswarm.sim.traffic_hooks`); the ships are recorded in ``extras["traffic"]``.
+    """
     vt = vt or VirtualTargetParams()
     swarm = swarm or SwarmParams()
     config = config or SimConfig()
@@ -300,6 +315,13 @@ def simulate(
         raise SimulationError("gps_noise_m > 0 needs an rng")
     # chunks: progress between them; noise drawn per chunk (bounded memory)
     chunk = max(1, min(2000, int(2_000_000 // max(n, 1))))
+    hook = _traffic_hook(traffic, traffic_params, table, grid, vt, dt)
+    vt_arr = vt.as_array()
+    no_ships = np.zeros((1, 0, 4))
+    ships, ship_dom, ship_gain = no_ships, np.zeros((0, 2)), 0.0
+    if hook is not None:
+        chunk = hook.chunk_steps if hook.enabled else chunk
+        ship_dom, ship_gain = hook.domain, hook.gain
     k = 0
     model_id = int(model)
     last_noise = None
@@ -309,6 +331,9 @@ def simulate(
         numba.set_num_threads(n_threads)
         while k < n_total:
             m = min(chunk, n_total - k)
+            if hook is not None:
+                vt_arr = hook.vt_array(vt.as_array(), k, state, s_vt[0], loss_t, cur2)
+                ships = hook.ships_chunk(k, m)
             if use_noise:
                 noise = gps_noise(rng, m, n, config.gps_noise_m, config.gps_noise_tau_s, dt,
                                   last_noise)
@@ -316,8 +341,8 @@ def simulate(
             else:
                 noise = np.zeros((1, 1, 2))
             done = advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py,
-                           ppsi, land_index, res, cur2, cur12, vt.as_array(), swarm.as_array(),
-                           model_id, veh_p, record_every, rec, status)
+                           ppsi, land_index, res, cur2, cur12, vt_arr, swarm.as_array(),
+                           model_id, veh_p, record_every, rec, status, ships, ship_dom, ship_gain)
             k += done
             if progress is not None:
                 progress(k * dt)
@@ -332,11 +357,13 @@ def simulate(
         if not arrived:
             # final sample at t_max (state after the last step)
             advance(1, k, dt, state.copy(), s_vt.copy(), loss_t, np.zeros((1, 1, 2)), False,
-                    table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt.as_array(),
-                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3))
+                    table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt_arr,
+                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3),
+                    hook.ships_chunk(k, 1) if hook is not None else no_ships, ship_dom, ship_gain)
     finally:
         numba.set_num_threads(saved_threads)
     m = int(r_k[0])
+    extras = {} if hook is None else {"traffic": hook.record(r_t[:m].copy())}
     return SimResult(
         t=r_t[:m].copy(),
         positions=r_pos[:m].copy(),
@@ -354,4 +381,15 @@ def simulate(
         arrived=bool(arrived),
         path_length_m=float(table.ds_m * (len(px) - 1)),
         dt_s=dt,
+        extras=extras,
     )
+
+
+def _traffic_hook(traffic, params, table, grid, vt, dt):
+    """The run's :class:`usvswarm.sim.traffic_hooks.TrafficHook` (None without ships)."""
+    if traffic is None or len(traffic) == 0:
+        return None
+    from usvswarm.params.traffic import TrafficSection
+    from usvswarm.sim.traffic_hooks import TrafficHook
+
+    return TrafficHook(traffic, params or TrafficSection(), table, grid, vt.as_array(), dt)

@@ -1,0 +1,1 @@
+"""Parameter dataclasses of usvswarm (numba-free: stdlib and numpy only)."""
