@@ -108,12 +108,14 @@ class TrafficSection:
     course_offsets_deg: course offsets from the path direction, deg, positive = starboard.
     speed_factors: factors of the cruise speed u* (0 = stop, Rule 8(e)).
     domain_length_factor, domain_beam_factor: ship-domain semi-axes per ship length
-        (Fujii & Tanaka 1971: 8 L x 3.2 L, i.e. semi-axes 4 L and 1.6 L).
+        (Fujii & Tanaka 1971, open water: 8 L x 3.2 L, i.e. semi-axes 4 L and 1.6 L; their
+        harbour / narrow-water domain is 6 L x 1.6 L, semi-axes 3 L and 0.8 L).
     risk_margin: collision risk counts inside this multiple of the domain (grown by the
         formation radius); encounter_margin: an encounter starts when the predicted CPA is
         inside this multiple and 0 <= TCPA <= horizon_s.
     risk_q, risk_p, k_coll, kappa, k_p, k_chi, k_dp, k_dchi_starboard, k_dchi_port:
-        Johansen et al. (2016) cost weights (see module docstring), chi in units of 90 deg.
+        Johansen et al. (2016) cost weights (see module docstring), chi in units of 90 deg;
+        kappa 5 (not 3) so that breaking a rule costs more than stopping (K_P + K_dP).
     k_ground: cost of predicted grounding (discounted by exp(-t/ground_tau_s)).
     ground_margin_m: water needed around the formation radius, m.
     k_apparent: penalty of a course change under 30 deg while giving way (Rule 8(b)).
@@ -141,7 +143,7 @@ class TrafficSection:
     risk_q: float = 4.0
     risk_p: float = 1.0
     k_coll: float = 1.0
-    kappa: float = 3.0
+    kappa: float = 5.0
     k_p: float = 2.5
     k_chi: float = 1.3
     k_dp: float = 2.0

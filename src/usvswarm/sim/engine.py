@@ -131,7 +131,7 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     Per-vehicle loops are ``prange`` (here and in the inlined guidance and vehicle kernels);
     sums over vehicles (barycentre) stay serial, so both entry points give identical numbers.
     ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle].
-    ``ships`` (n_steps, S, 4) ship states per step and ``ship_dom`` (S, 2) their domains for
+    ``ships`` (n_steps, S, 4) ship states per step and ``ship_dom`` (S, 4) their domains for
     the last-resort repulsion (S = 0: no ships, nothing changes).
     """
     r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
@@ -318,7 +318,7 @@ def simulate(
     hook = _traffic_hook(traffic, traffic_params, table, grid, vt, dt)
     vt_arr = vt.as_array()
     no_ships = np.zeros((1, 0, 4))
-    ships, ship_dom, ship_gain = no_ships, np.zeros((0, 2)), 0.0
+    ships, ship_dom, ship_gain = no_ships, np.zeros((0, 4)), 0.0
     if hook is not None:
         chunk = hook.chunk_steps if hook.enabled else chunk
         ship_dom, ship_gain = hook.domain, hook.gain

@@ -25,15 +25,14 @@ class TrafficHook:
     """Ships and COLREGs decisions for one simulation (see module docstring)."""
 
     def __init__(self, traffic, section, table, grid, vt_array, dt_s, vehicle_radius_m=1.0):
-        from usvswarm.traffic.domain import domain_axes
+        from usvswarm.traffic.domain import domain_table
 
         self.traffic = traffic
         self.section = section
         self.dt = float(dt_s)
         self.enabled = bool(section.colregs) and len(traffic) > 0
-        a, b = domain_axes(traffic.lengths_m, traffic.beams_m, section.domain_length_factor,
-                           section.domain_beam_factor)
-        self.domain = np.ascontiguousarray(np.column_stack([a, b]).reshape(-1, 2))
+        self.domain = domain_table(traffic.lengths_m, traffic.beams_m,
+                                   section.domain_length_factor, section.domain_beam_factor)
         self.gain = float(section.repulsion_gain)
         self.vehicle_radius_m = float(vehicle_radius_m)
         self.chunk_steps = max(1, int(round(section.decision_interval_s / self.dt)))
@@ -77,7 +76,10 @@ class TrafficHook:
         v0 = vel.mean(axis=0)
         radius = float(np.max(np.hypot(*(pos - p0).T))) + self.vehicle_radius_m
         ships = self.traffic.states(np.array([t]))[0]
-        d = self.mpc.decide(t, p0, v0, s_vt, radius, ships)
+        future = self.traffic.states(t + self.mpc.t_h).transpose(1, 0, 2)  # (S, H, 4)
+        planned = np.array([getattr(s, "planned", True) for s in self.traffic.ships], bool)
+        future[~planned] = np.nan  # AIS ships: straight-line predictions
+        d = self.mpc.decide(t, p0, v0, s_vt, radius, ships, future)
         self.decisions.append(d)
         out = np.empty(VT_COURSE_OVERRIDE + 1)
         out[:base.shape[0]] = base

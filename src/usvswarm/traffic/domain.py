@@ -6,7 +6,9 @@
   ships keep clear of is an ellipse of 8 L by 3.2 L, i.e. semi-axes ``a = 4 L`` along the
   course and ``b = 1.6 L`` across, centred on the ship (factors configurable in
   ``[traffic]``; Coldwell 1983 and Goodwin 1975 give off-centre variants). The domain never
-  shrinks below the hull.
+  shrinks below the hull. A ship at rest (moored, anchored: speed < 0.2 m/s) has no
+  published domain; we use its hull grown by half a length on every side (semi-axes
+  ``L``, ``B/2 + L/2``), so the swarm may pass a moored ferry at a pontoon.
 
 Distances are expressed in the ship frame (x along the course, y to port). The *normalised
 elliptic distance* of a point is ``e = sqrt((x/a)^2 + (y/b)^2)`` (< 1 inside).
@@ -32,6 +34,24 @@ def domain_axes(length_m, beam_m, length_factor: float = 4.0, beam_factor: float
     L = np.asarray(length_m, float)
     B = np.asarray(beam_m, float)
     return np.maximum(length_factor * L, 0.5 * L), np.maximum(beam_factor * L, 0.5 * B)
+
+
+REST_SPEED_MPS = 0.2
+
+
+def domain_table(length_m, beam_m, length_factor: float = 4.0, beam_factor: float = 1.6):
+    """(S, 4) [a, b, a_rest, b_rest]: domain semi-axes under way and at rest, m."""
+    L = np.asarray(length_m, float).reshape(-1)
+    B = np.asarray(beam_m, float).reshape(-1)
+    a, b = domain_axes(L, B, length_factor, beam_factor)
+    return np.ascontiguousarray(np.column_stack([a, b, L, 0.5 * B + 0.5 * L]))
+
+
+def axes_for(table, speed_mps):
+    """Domain semi-axes (a, b) for ships of ``table`` (S, 4) at speeds (..., S)."""
+    sp = np.asarray(speed_mps, float)
+    rest = sp < REST_SPEED_MPS
+    return (np.where(rest, table[:, 2], table[:, 0]), np.where(rest, table[:, 3], table[:, 1]))
 
 
 def to_ship_frame(points, ship_xy, ship_course):
@@ -88,8 +108,9 @@ def _repel_one(x, y, ships_row, dom, gain):
         sx = ships_row[k, 0]
         if not math.isfinite(sx):
             continue
-        a = dom[k, 0]
-        b = dom[k, 1]
+        rest = ships_row[k, 3] < REST_SPEED_MPS
+        a = dom[k, 2] if rest else dom[k, 0]
+        b = dom[k, 3] if rest else dom[k, 1]
         c = math.cos(ships_row[k, 2])
         s = math.sin(ships_row[k, 2])
         dx = x - sx
@@ -126,7 +147,7 @@ def ship_repulsion_kernel(positions, active, ships_row, dom, gain, vmin, vmax, s
                           heading_ref, flag):
     """Last-resort ship-domain term on the references of every active vehicle (in place).
 
-    ``ships_row`` (S, 4) ship states (NaN = absent), ``dom`` (S, 2) domain semi-axes;
+    ``ships_row`` (S, 4) ship states (NaN = absent), ``dom`` (S, 4) :func:`domain_table`;
     ``flag`` (N,) bool set where a vehicle is inside a domain.
     """
     for i in numba.prange(positions.shape[0]):
@@ -154,7 +175,9 @@ def ship_repulsion_kernel(positions, active, ships_row, dom, gain, vmin, vmax, s
 
 def ship_repulsion(positions, ship_states, domain_ab, gain=1.0, speed_ref=None, heading_ref=None,
                    speed_min_mps=0.2, speed_max_mps=1.5, active=None):
-    """Python front of :func:`ship_repulsion_kernel`: returns (speed_ref, heading_ref, inside)."""
+    """Python front of :func:`ship_repulsion_kernel`: returns (speed_ref, heading_ref, inside).
+
+    ``domain_ab`` (S, 4) as from :func:`domain_table`."""
     p = np.ascontiguousarray(positions, float).reshape(-1, 2)
     n = p.shape[0]
     sr = np.zeros(n) if speed_ref is None else np.array(speed_ref, float)
@@ -162,6 +185,6 @@ def ship_repulsion(positions, ship_states, domain_ab, gain=1.0, speed_ref=None, 
     act = np.ones(n, np.bool_) if active is None else np.asarray(active, np.bool_)
     flag = np.zeros(n, np.bool_)
     ship_repulsion_kernel(p, act, np.ascontiguousarray(ship_states, float).reshape(-1, 4),
-                          np.ascontiguousarray(domain_ab, float).reshape(-1, 2), float(gain),
+                          np.ascontiguousarray(domain_ab, float).reshape(-1, 4), float(gain),
                           float(speed_min_mps), float(speed_max_mps), sr, hr, flag)
     return sr, hr, flag

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usvswarm.traffic.domain import ellipse_distance, elliptic_distance, to_ship_frame
+from usvswarm.traffic.domain import axes_for, ellipse_distance, elliptic_distance, to_ship_frame
 from usvswarm.traffic.encounter import Encounter, classify_states, cpa
 
 _CHUNK = 2_000_000
@@ -47,7 +47,8 @@ def _hull_and_domain(pos, states, lengths, beams, dom_ab):
                               states[k0:k1, :, None, 2])
         d_hull[k0:k1] = ellipse_distance(local, (lengths / 2)[None, :, None],
                                          (beams / 2)[None, :, None])
-        e_dom[k0:k1] = elliptic_distance(local, dom_ab[None, :, None, 0], dom_ab[None, :, None, 1])
+        a, b = axes_for(dom_ab, states[k0:k1, :, 3])
+        e_dom[k0:k1] = elliptic_distance(local, a[..., None], b[..., None])
     absent = ~np.isfinite(states[:, :, 0])
     d_hull[absent] = np.inf
     e_dom[absent] = np.inf
@@ -77,8 +78,9 @@ def encounter_flags(t, centroid, radius, states, dom_ab, horizon_s, encounter_ma
     enc, _, _, tcpa, _, _ = classify_states(centroid, vel, heading, safe)
     vs = safe[..., 3:4] * np.stack([np.cos(safe[..., 2]), np.sin(safe[..., 2])], axis=-1)
     rel = centroid[:, None, :] - safe[..., 0:2]
-    a = dom_ab[None, :, 0] + radius[:, None]
-    b = dom_ab[None, :, 1] + radius[:, None]
+    a, b = axes_for(dom_ab, safe[..., 3])
+    a = a + radius[:, None]
+    b = b + radius[:, None]
     at_cpa = rel + np.clip(tcpa, 0, None)[..., None] * (vel[:, None, :] - vs)
     e_cpa = elliptic_distance(to_ship_frame(at_cpa, 0.0, safe[..., 2]), a, b)
     e_now = elliptic_distance(to_ship_frame(rel, 0.0, safe[..., 2]), a, b)
@@ -162,7 +164,8 @@ def _encounter(s, i0, i1, t, cen, states, enc, d_hull, e_dom, hit, dec_t, acted,
     rel = cen[seg] - st[:, 0:2]
     k = int(np.argmin(np.hypot(rel[:, 0], rel[:, 1])))
     local = to_ship_frame(rel[k], 0.0, st[k, 2])
-    e_c = float(elliptic_distance(local, dom_ab[s, 0] + radius[i0 + k], dom_ab[s, 1] + radius[i0 + k]))
+    a, b = axes_for(dom_ab[s:s + 1], st[k:k + 1, 3])
+    e_c = float(elliptic_distance(local, a[0] + radius[i0 + k], b[0] + radius[i0 + k]))
     close = e_c < enc_margin
     ok = not bool(hit[seg, s].any())
     entered = bool(np.any(e_dom[seg, s] < 1.0))

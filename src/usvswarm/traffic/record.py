@@ -11,7 +11,8 @@ import numpy as np
 class TrafficRecord:
     """Ships at the recorded instants and the swarm's COLREGs decisions.
 
-    names (S,); lengths_m, beams_m (S,); domain_ab_m (S, 2) domain semi-axes, m;
+    names (S,); lengths_m, beams_m (S,); domain_ab_m (S, 4) domain semi-axes under way and at rest, m
+    (:func:`usvswarm.traffic.domain.domain_table`);
     states (T, S, 4): x_m, y_m, course_rad (map frame), speed_mps at ``SimResult.t``, NaN
     where a ship is absent; colregs: the swarm applied the rules; decision_* (D,): time,
     course offset (deg, + starboard), speed factor of every decision, and the encounter

@@ -24,7 +24,9 @@ cruise speed u*, against every ship known (within ``sensor_range_m``), all at on
   port in a head-on (Rule 14), crossing ahead of a ship we give way to (Rule 15), a port
   side offset in a narrow channel with a ship in it (Rule 9(a));
   ``G = max_t exp(-t/ground_tau_s)`` over predicted positions with less water than
-  ``r_f + ground_margin_m`` (the map's safety mask, off the map counting as land);
+  ``r_f + ground_margin_m`` (the map's safety mask, off the map counting as land) on a
+  held course (following the planned path is safe by construction: its clearance is the
+  planner's safety distance, and the shore term acts);
   ``A = 1`` for a course change under 30 deg while giving way (Rule 8(b): readily apparent).
 
 Rule 17 (stand-on): for a ship we stand on for (crossing stand-on, being overtaken) risk
@@ -44,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usvswarm.traffic.domain import domain_axes, elliptic_distance, to_ship_frame
+from usvswarm.traffic.domain import axes_for, domain_table, elliptic_distance, to_ship_frame
 from usvswarm.traffic.encounter import Encounter, classify_states
 
 RULE9_SHIP_LENGTH_M = 20.0  # Rule 9(b): a vessel of less than 20 m shall not impede
@@ -81,8 +83,8 @@ class SbMpc:
                  resolution_m, cruise_mps, psi_a_rad=math.pi / 3, ground_clear_m=None):
         self.p = params
         self.lengths = np.asarray(lengths_m, float)
-        self.a, self.b = domain_axes(self.lengths, beams_m, params.domain_length_factor,
-                                     params.domain_beam_factor)
+        self.dom = domain_table(self.lengths, beams_m, params.domain_length_factor,
+                                params.domain_beam_factor)
         self.path = (np.asarray(path_s, float), np.asarray(path_x, float),
                      np.asarray(path_y, float), np.asarray(path_psi, float))
         self.clearance = clearance
@@ -162,10 +164,9 @@ class SbMpc:
         vs = s[:, 3:4] * np.column_stack([np.cos(s[:, 2]), np.sin(s[:, 2])])
         rel = p0[None, :] - s[:, 0:2]
         at_cpa = rel + np.clip(tcpa, 0, None)[:, None] * (np.asarray(v0)[None, :] - vs)
-        e_cpa = elliptic_distance(to_ship_frame(at_cpa, 0.0, s[:, 2]), self.a + radius_m,
-                                  self.b + radius_m)
-        e_now = elliptic_distance(to_ship_frame(rel, 0.0, s[:, 2]), self.a + radius_m,
-                                  self.b + radius_m)
+        a, b = axes_for(self.dom, s[:, 3])
+        e_cpa = elliptic_distance(to_ship_frame(at_cpa, 0.0, s[:, 2]), a + radius_m, b + radius_m)
+        e_now = elliptic_distance(to_ship_frame(rel, 0.0, s[:, 2]), a + radius_m, b + radius_m)
         opening = np.sum(rel * (np.asarray(v0)[None, :] - vs), axis=1) > 0
         start = known & ~self.engaged & (
             ((tcpa >= 0) & (tcpa <= self.p.horizon_s) & (e_cpa < self.p.encounter_margin))
@@ -177,9 +178,12 @@ class SbMpc:
         self.types = np.where(self.engaged, self.types, int(Encounter.NONE))
         return enc
 
-    def decide(self, t_s, p0, v0, s0, radius_m, ships):
+    def decide(self, t_s, p0, v0, s0, radius_m, ships, ship_future=None):
         """Best behaviour at time ``t_s`` for barycentre ``p0``/``v0`` (m, m/s), path arc
-        length ``s0``, formation radius ``radius_m`` and ship states ``ships`` (S, 4)."""
+        length ``s0``, formation radius ``radius_m`` and ship states ``ships`` (S, 4).
+
+        ``ship_future`` (S, H, 4): the ships' states at ``t_s + t_h`` where their passage
+        plan is known (scripted ships); NaN rows (or None) = straight-line prediction."""
         p0 = np.asarray(p0, float)
         v0 = np.asarray(v0, float)
         ships = np.asarray(ships, float).reshape(-1, 4)
@@ -202,13 +206,26 @@ class SbMpc:
         t = self.t_h
         vs = sh[:, 3:4] * np.column_stack([np.cos(sh[:, 2]), np.sin(sh[:, 2])])  # (S, 2)
         ship_pred = sh[:, None, 0:2] + vs[:, None, :] * t[None, :, None]  # (S, H, 2)
+        ship_course = np.repeat(sh[:, 2:3], t.size, axis=1)  # (S, H)
+        ship_speed = np.repeat(sh[:, 3:4], t.size, axis=1)
+        vs_h = np.repeat(vs[:, None, :], t.size, axis=1)  # (S, H, 2)
+        if ship_future is not None:
+            fut = np.asarray(ship_future, float)[idx]
+            plan = np.all(np.isfinite(fut), axis=(1, 2))
+            ship_pred[plan] = fut[plan, :, 0:2]
+            ship_course[plan] = fut[plan, :, 2]
+            ship_speed[plan] = fut[plan, :, 3]
+            vs_h[plan] = fut[plan, :, 3:4] * np.stack([np.cos(fut[plan, :, 2]),
+                                                       np.sin(fut[plan, :, 2])], axis=-1)
         rel = own[:, None, :, :] - ship_pred[None, :, :, :]  # (K, S, H, 2)
-        course = sh[:, 2][None, :, None]
+        course = ship_course[None, :, :]
         c, s = np.cos(course), np.sin(course)
         lx = c * rel[..., 0] + s * rel[..., 1]
         ly = -s * rel[..., 0] + c * rel[..., 1]
-        a = (self.a[idx] + radius_m)[None, :, None]
-        b = (self.b[idx] + radius_m)[None, :, None]
+        a_s, b_s = axes_for(self.dom[idx], sh[:, 3])
+        a_h, b_h = axes_for(self.dom[idx], ship_speed.T)  # (H, S)
+        a = (a_h.T + radius_m)[None, :, :]
+        b = (b_h.T + radius_m)[None, :, :]
         e = np.maximum(np.hypot(lx / a, ly / b), 0.05)
         lam = prm.risk_margin
         types = self.types[idx]
@@ -218,13 +235,13 @@ class SbMpc:
         big = self.lengths[idx] >= RULE9_SHIP_LENGTH_M
         stand_on = np.isin(types, [int(Encounter.CROSSING_STAND_ON), int(Encounter.OVERTAKEN)])
         stand_on &= ~(narrow & big)
-        t17 = np.maximum(prm.stand_on_min_s, lam * (self.b[idx] + radius_m) / max(self.u, 1e-6))
+        t17 = np.maximum(prm.stand_on_min_s, lam * (b_s + radius_m) / max(self.u, 1e-6))
         tw = (prm.horizon_step_s / t) ** prm.risk_p  # (H,)
         counted = np.where(stand_on[:, None], t[None, :] <= t17[:, None], True)  # (S, H)
         risk = np.where(e < lam, (lam / e) ** prm.risk_q, 0.0) * tw[None, None, :] * counted[None]
         own_v = np.diff(np.concatenate([p0[None, None, :].repeat(own.shape[0], 0), own], axis=1),
                         axis=1) / prm.horizon_step_s  # (K, H, 2)
-        dv2 = np.sum((own_v[:, None, :, :] - vs[None, :, None, :]) ** 2, axis=-1)
+        dv2 = np.sum((own_v[:, None, :, :] - vs_h[None, :, :, :]) ** 2, axis=-1)
         coll = prm.k_coll * (1.0 + dv2 / max(self.u, 1e-6) ** 2)
         cr = np.max(coll * risk, axis=2)  # (K, S)
         mu = self._violations(types, lx, ly, e, narrow, big)
@@ -237,7 +254,7 @@ class SbMpc:
         need = radius_m + prm.ground_margin_m
         if self.ground_clear_m is not None:
             need = min(need, self.ground_clear_m)
-        unsafe = self._unsafe(own, need)
+        unsafe = self._unsafe(own, need) & (self.chi != 0)[:, None]  # the path itself is safe
         ground = np.max(np.where(unsafe, np.exp(-t / prm.ground_tau_s)[None, :], 0.0), axis=1)
         give_way = np.isin(types, [int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY),
                                    int(Encounter.OVERTAKING)]).any()

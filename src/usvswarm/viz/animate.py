@@ -100,6 +100,9 @@ def animate(result, grid, path, out_path, fps: float = 10, max_frames: int = 300
     trails = []
     if not large:
         trails = [ax.plot([], [], "-", color=c, lw=1.0)[0] for c in vehicle_colors(N)]
+    from usvswarm.viz.traffic_figures import ShipLayer  # ships (usvswarm.traffic)
+
+    ships = ShipLayer(ax, result)
     (bary,) = ax.plot([], [], "o", color="magenta", mec="k", ms=6, label="barycentre", zorder=6)
     (vt,) = ax.plot([], [], "x", color="k", ms=8, mew=2, label="virtual target", zorder=6)
     clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=9,
@@ -121,7 +124,7 @@ def animate(result, grid, path, out_path, fps: float = 10, max_frames: int = 300
             p = np.asarray(path.position(vt_s[ti]), float).reshape(2)
             vt.set_data([p[0]], [p[1]])
         clock.set_text(f"t = {t[ti]:.1f} s")
-        return [dots, bary, vt, clock, *trails]
+        return [dots, bary, vt, clock, *trails, *ships.update(ti)]
 
     try:
         if suffix == ".gif":

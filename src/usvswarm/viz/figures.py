@@ -364,6 +364,9 @@ def plot_tracks(result, grid=None, path=None, ax=None, n_formations: int = 3,
             ax.scatter(pts[:, 0], pts[:, 1], s=28, c=list(all_colors[ok]),
                        edgecolors=[fcols[k]], linewidths=1.2, label=label, zorder=7)
     zoom_to(ax, np.concatenate([pos[idx].reshape(-1, 2), cen[idx]]), grid)
+    from usvswarm.viz.traffic_figures import draw_ships  # ships (usvswarm.traffic)
+
+    draw_ships(ax, result, f_idx)
     outside_legend(ax, markerscale=1.0 if not large else 4.0)
     which = "Fig. 12 (3 USVs) / Fig. 15 (4 USVs)"
     style = " (thin tracks, colour = vehicle index)" if large else ""
@@ -417,6 +420,9 @@ def plot_formations(result, grid=None, path=None, n_formations: int = 3, window_
         ax.scatter(pts[:, 0], pts[:, 1], s=36 if colors else 4,
                    c=colors if colors and len(pts) == N else "tab:blue",
                    edgecolors="k" if colors else "none", linewidths=0.6, zorder=6)
+        from usvswarm.viz.traffic_figures import draw_ships  # ships (usvswarm.traffic)
+
+        draw_ships(ax, result, [fi], tracks=True, label=False)
         ax.set_xlim(cen[fi, 0] - half, cen[fi, 0] + half)
         ax.set_ylim(cen[fi, 1] - half, cen[fi, 1] + half)
         ax.set_title(f"t = {t[fi]:.0f} s (tracks +/- {0.5 * window_s:.0f} s)", fontsize=9)
@@ -695,4 +701,7 @@ def make_run_figures(result, grid, path, metrics, out_dir, eta_m: float = 3.0,
             out[name] = save_figure(fig, fig_dir / f"{name}.png")
         finally:
             close_figure(fig)
+    from usvswarm.viz.traffic_figures import make_traffic_figures  # ships (usvswarm.traffic)
+
+    out.update(make_traffic_figures(result, metrics, fig_dir, dpi=dpi))
     return out
