@@ -283,6 +283,15 @@ def cmd_sweep(args) -> int:
     return run_sweep_cli(args)
 
 
+def cmd_imazu(args) -> int:
+    from usvswarm.traffic.imazu import parse_cases, run_imazu
+
+    if args.vehicles < 1:
+        raise CliError(f"--vehicles {args.vehicles}: must be >= 1")
+    run_imazu(args.vehicles, parse_cases(args.cases), Path(args.out or "usvswarm-imazu"))
+    return 0
+
+
 # --------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     from usvswarm import __version__
@@ -353,6 +362,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--resume", action="store_true", help="run only the runs missing in --out")
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(func=cmd_sweep)
+
+    im = sub.add_parser("imazu", help="the 22 Imazu (1987) ship encounters, COLREGs on and off")
+    im.add_argument("--vehicles", type=int, default=3, help="number of USVs (default 3)")
+    im.add_argument("--cases", default="1-22", help="cases, e.g. 1-22 or 1,4,7-9")
+    im.add_argument("--out", help="output folder for imazu.csv and imazu.html "
+                                  "(default ./usvswarm-imazu)")
+    im.set_defaults(func=cmd_imazu)
     return p
 
 

@@ -112,7 +112,8 @@ class TrafficSection:
         harbour / narrow-water domain is 6 L x 1.6 L, semi-axes 3 L and 0.8 L).
     risk_margin: collision risk counts inside this multiple of the domain (grown by the
         formation radius); encounter_margin: an encounter starts when the predicted CPA is
-        inside this multiple and 0 <= TCPA <= horizon_s.
+        inside this multiple and 0 <= TCPA <= encounter_tcpa_s (1.5 horizons: the type is
+        judged before the horizon's risk makes the swarm manoeuvre).
     risk_q, risk_p, k_coll, kappa, k_p, k_chi, k_dp, k_dchi_starboard, k_dchi_port:
         Johansen et al. (2016) cost weights (see module docstring), chi in units of 90 deg;
         kappa 5 (not 3) so that breaking a rule costs more than stopping (K_P + K_dP).
@@ -140,6 +141,7 @@ class TrafficSection:
     domain_beam_factor: float = 1.6
     risk_margin: float = 1.5
     encounter_margin: float = 2.0
+    encounter_tcpa_s: float = 450.0
     risk_q: float = 4.0
     risk_p: float = 1.0
     k_coll: float = 1.0
@@ -160,7 +162,7 @@ class TrafficSection:
     def __post_init__(self):
         for key in ("sensor_range_m", "decision_interval_s", "horizon_s", "horizon_step_s",
                     "domain_length_factor", "domain_beam_factor", "risk_margin",
-                    "encounter_margin", "ground_tau_s"):
+                    "encounter_margin", "encounter_tcpa_s", "ground_tau_s"):
             v = getattr(self, key)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{key} must be > 0, got {v!r}")

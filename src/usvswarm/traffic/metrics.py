@@ -16,7 +16,8 @@ Encounters (the swarm as one vessel: barycentre, its velocity, formation radius)
 starts when the predicted CPA of the barycentre falls inside ``encounter_margin`` domains
 (grown by the formation radius) within the horizon, or the barycentre is inside
 ``risk_margin`` of it; it ends when the ship is opening and outside ``risk_margin``. Its
-type is the sector classification at its start; ``cpa_m`` is the least hull-to-USV
+type is the one the swarm's COLREGs judged at its start (the decision log), else the sector
+classification of the recorded barycentre at its start; ``cpa_m`` is the least hull-to-USV
 distance during it; ``first_action_s`` the first non-nominal COLREGs decision from two
 decision intervals before its start to its end (None: no action). Compliant when no USV
 touched the hull and: head-on passed port to port without a port turn (Rule 14); crossing
@@ -101,7 +102,7 @@ def traffic_metrics(result, collision_m: float = 2.0) -> dict:
     """The ship keys of ``metrics.json`` (see module docstring)."""
     rec = result.extras["traffic"]
     sec = rec.section
-    horizon = getattr(sec, "horizon_s", 300.0)
+    horizon = getattr(sec, "encounter_tcpa_s", 450.0)
     enc_margin = getattr(sec, "encounter_margin", 2.0)
     risk_margin = getattr(sec, "risk_margin", 1.5)
     interval = getattr(sec, "decision_interval_s", 5.0)
@@ -134,7 +135,8 @@ def traffic_metrics(result, collision_m: float = 2.0) -> dict:
         for i0, i1 in _segments(active[:, s]):
             encounters.append(_encounter(s, i0, i1, t, cen, states, enc, d_hull, e_dom, hit, dec_t,
                                          acted, np.asarray(rec.decision_offset_deg), interval,
-                                         enc_margin, rec.domain_ab_m, radius))
+                                         enc_margin, rec.domain_ab_m, radius,
+                                         np.asarray(rec.decision_encounters)))
         col = bool(hit[:, s].any())
         fin = np.isfinite(dmin_t[:, s])
         out["ships"].append({
@@ -151,11 +153,15 @@ def traffic_metrics(result, collision_m: float = 2.0) -> dict:
 
 
 def _encounter(s, i0, i1, t, cen, states, enc, d_hull, e_dom, hit, dec_t, acted, offsets, interval,
-               enc_margin, dom_ab, radius):
+               enc_margin, dom_ab, radius, dec_enc):
     kind = Encounter(int(enc[i0, s]))
     seg = slice(i0, i1 + 1)
     cpa_m = float(np.min(d_hull[seg, s]))
     win = (dec_t >= t[i0] - 2 * interval) & (dec_t <= t[i1])
+    judged = dec_enc[win, s] if dec_enc.size else np.zeros(0, int)
+    judged = judged[judged != int(Encounter.NONE)]
+    if judged.size:  # the type the swarm judged when it started (before it manoeuvred)
+        kind = Encounter(int(judged[0]))
     first = dec_t[win & acted]
     first_action = float(first[0]) if first.size else None
     port_turn = bool(np.any(offsets[win] < 0))

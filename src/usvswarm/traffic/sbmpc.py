@@ -35,7 +35,7 @@ time the swarm needs to get out of the way): course and speed are kept until the
 vessel's failure makes action necessary. Rule 9(b): in a channel narrower than
 ``narrow_channel_m`` the swarm (each USV under 20 m) does not impede a ship of 20 m or
 more: it keeps clear as if giving way. Encounters are classified when they start
-(:mod:`usvswarm.traffic.encounter`: 0 <= TCPA <= horizon, CPA inside ``encounter_margin``
+(:mod:`usvswarm.traffic.encounter`: 0 <= TCPA <= encounter_tcpa_s, CPA inside ``encounter_margin``
 domains) and keep their type until the ship is past and opening.
 """
 
@@ -169,7 +169,7 @@ class SbMpc:
         e_now = elliptic_distance(to_ship_frame(rel, 0.0, s[:, 2]), a + radius_m, b + radius_m)
         opening = np.sum(rel * (np.asarray(v0)[None, :] - vs), axis=1) > 0
         start = known & ~self.engaged & (
-            ((tcpa >= 0) & (tcpa <= self.p.horizon_s) & (e_cpa < self.p.encounter_margin))
+            ((tcpa >= 0) & (tcpa <= self.p.encounter_tcpa_s) & (e_cpa < self.p.encounter_margin))
             | (e_now < self.p.risk_margin))
         self.types = np.where(start, enc, self.types)
         self.engaged |= start
