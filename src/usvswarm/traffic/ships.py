@@ -150,7 +150,7 @@ def _to_xy(grid, kind: str, value, where: str, key: str) -> np.ndarray:
         k = int(np.argmin(inside))
         x0, x1, y0, y1 = grid.extent_m
         raise ScenarioError(
-            f"{where}: {key} {list(np.asarray(value, float).reshape(-1, 2)[k])} is off the map "
+            f"{where}: {key} {np.asarray(value, float).reshape(-1, 2)[k].tolist()} is off the map "
             f"(x {xy[k, 0]:.0f} m, y {xy[k, 1]:.0f} m; the map spans x {x0:.0f}..{x1:.0f} m, "
             f"y {y0:.0f}..{y1:.0f} m)")
     return xy
