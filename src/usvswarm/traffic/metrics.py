@@ -18,7 +18,8 @@ starts when the predicted CPA of the barycentre falls inside ``encounter_margin`
 ``risk_margin`` of it; it ends when the ship is opening and outside ``risk_margin``. Its
 type is the one the swarm's COLREGs judged at its start (the decision log), else the sector
 classification of the recorded barycentre at its start; ``cpa_m`` is the least hull-to-USV
-distance during it; ``first_action_s`` the first non-nominal COLREGs decision from two
+distance during it (the swarm's own judgement, from its decision log, also makes an
+encounter); ``first_action_s`` the first non-nominal COLREGs decision from two
 decision intervals before its start to its end (None: no action). Compliant when no USV
 touched the hull and: head-on passed port to port without a port turn (Rule 14); crossing
 give-way not passing ahead of the ship (Rule 15); give-way types acted, unless no USV
@@ -129,6 +130,11 @@ def traffic_metrics(result, collision_m: float = 2.0) -> dict:
     active, enc, e_now = encounter_flags(t, cen, radius, states, rec.domain_ab_m, horizon,
                                          enc_margin, risk_margin)
     dec_t = np.asarray(rec.decision_t, float)
+    dec_enc = np.asarray(rec.decision_encounters)
+    if dec_t.size:  # encounters the swarm judged are encounters too
+        k = np.clip(np.searchsorted(dec_t, t, side="right") - 1, 0, dec_t.size - 1)
+        judged = (dec_enc[k] != int(Encounter.NONE)) & (t >= dec_t[0])[:, None]
+        active |= judged
     acted = (np.asarray(rec.decision_offset_deg) != 0) | (np.asarray(rec.decision_speed_factor) != 1)
     for s in range(S):
         encounters = []

@@ -21,8 +21,9 @@ cruise speed u*, against every ship known (within ``sensor_range_m``), all at on
   ``C = K_coll (1 + |v_own - v_ship|^2 / u*^2)`` (the ship value ``K_coll |dv|^2`` made
   dimensionless for 1 m/s vehicles);
   ``mu = 1`` for a rule violation: a head-on ship passed starboard to starboard or a turn to
-  port in a head-on (Rule 14), crossing ahead of a ship we give way to (Rule 15), a port
-  side offset in a narrow channel with a ship in it (Rule 9(a));
+  port in a head-on (Rule 14), crossing ahead of a ship we give way to (Rule 15), a turn
+  to port for a crossing ship we stand on for (Rule 17(c)), a port side offset in a narrow
+  channel with a ship in it (Rule 9(a));
   ``G = max_t exp(-t/ground_tau_s)`` over predicted positions with less water than
   ``r_f + ground_margin_m`` (the map's safety mask, off the map counting as land) on a
   held course (following the planned path is safe by construction: its clearance is the
@@ -36,7 +37,8 @@ vessel's failure makes action necessary. Rule 9(b): in a channel narrower than
 ``narrow_channel_m`` the swarm (each USV under 20 m) does not impede a ship of 20 m or
 more: it keeps clear as if giving way. Encounters are classified when they start
 (:mod:`usvswarm.traffic.encounter`: 0 <= TCPA <= encounter_tcpa_s, CPA inside ``encounter_margin``
-domains) and keep their type until the ship is past and opening.
+domains, or the planned path predicted inside the risk margin of the ship) and keep
+their type until the ship is past and opening.
 """
 
 from __future__ import annotations
@@ -228,6 +230,22 @@ class SbMpc:
         b = (b_h.T + radius_m)[None, :, :]
         e = np.maximum(np.hypot(lx / a, ly / b), 0.05)
         lam = prm.risk_margin
+        own_v = np.diff(np.concatenate([p0[None, None, :].repeat(own.shape[0], 0), own], axis=1),
+                        axis=1) / prm.horizon_step_s  # (K, H, 2)
+        # a ship the planned path (nominal behaviour) would meet inside the risk margin
+        # starts an encounter too (its type: the present sector classification)
+        nominal = int(np.flatnonzero((self.chi == 0) & (self.fac == 1.0))[0])
+        meets = np.min(e[nominal], axis=1) < lam  # (S,)
+        new = meets & ~self.engaged[idx]
+        for j in np.flatnonzero(new):
+            # judged where the predicted tracks enter the encounter zone, not now
+            h = int(np.argmax(e[nominal, j] < prm.encounter_margin))
+            st = np.array([[ship_pred[j, h, 0], ship_pred[j, h, 1], ship_course[j, h],
+                            ship_speed[j, h]]])
+            v = own_v[nominal, h]
+            enc_h = classify_states(own[nominal, h], v, math.atan2(v[1], v[0]), st)[0][0]
+            self.types[idx[j]] = int(enc_h)
+        self.engaged[idx[new]] = True
         types = self.types[idx]
         # Rule 9(b) in a narrow channel: keep out of the way of ships confined to it
         width = self.channel_width_m(p0, psi_f)
@@ -239,8 +257,6 @@ class SbMpc:
         tw = (prm.horizon_step_s / t) ** prm.risk_p  # (H,)
         counted = np.where(stand_on[:, None], t[None, :] <= t17[:, None], True)  # (S, H)
         risk = np.where(e < lam, (lam / e) ** prm.risk_q, 0.0) * tw[None, None, :] * counted[None]
-        own_v = np.diff(np.concatenate([p0[None, None, :].repeat(own.shape[0], 0), own], axis=1),
-                        axis=1) / prm.horizon_step_s  # (K, H, 2)
         dv2 = np.sum((own_v[:, None, :, :] - vs_h[None, :, :, :]) ** 2, axis=-1)
         coll = prm.k_coll * (1.0 + dv2 / max(self.u, 1e-6) ** 2)
         cr = np.max(coll * risk, axis=2)  # (K, S)
@@ -282,6 +298,8 @@ class SbMpc:
         mu = head_on & ((close & (y_c < 0)) | port_turn)
         crossing = types[None, :] == int(Encounter.CROSSING_GIVE_WAY)
         mu |= crossing & close & (x_c > 0)
+        # Rule 17(c): a stand-on vessel does not turn to port for a vessel on her port side
+        mu |= (types[None, :] == int(Encounter.CROSSING_STAND_ON)) & port_turn
         if narrow:
             mu |= (big & (types != int(Encounter.NONE)))[None, :] & port_turn
         return mu.astype(float)
