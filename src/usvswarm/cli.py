@@ -156,6 +156,12 @@ def _summary(sc, m: dict, out: Path) -> str:
         f"  simulated in {m['sim_wall_time_s']:.2f} s wall{_compile_note()}; outputs in {out}/ "
         "(report.html)",
     ]
+    if "ships" in m:  # traffic (usvswarm.traffic)
+        ok = sum(s["compliant"] for s in m["ships"])
+        lines.insert(2, f"  ships {len(m['ships'])}: min ship distance "
+                        f"{_fmt(m['min_ship_distance_m'], ' m')}  ship collisions "
+                        f"{m['ship_collisions']}  ship near misses {m['ship_near_misses']}  "
+                        f"COLREGs compliant {ok}/{len(m['ships'])}")
     return "\n".join(lines)
 
 

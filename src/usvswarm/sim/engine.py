@@ -30,7 +30,13 @@ import numba
 import numpy as np
 
 from usvswarm.errors import SimulationError
-from usvswarm.guidance.swarm import SW_SPEED_MAX, SW_SPEED_MIN, SwarmParams, guidance_step, land_lookup
+from usvswarm.guidance.swarm import (
+    SW_SPEED_MAX,
+    SW_SPEED_MIN,
+    SwarmParams,
+    guidance_step,
+    land_lookup,
+)
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.sim.result import SimResult
 from usvswarm.traffic.domain import ship_repulsion_kernel

@@ -29,7 +29,7 @@ from __future__ import annotations
 import re
 import sys
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -74,7 +74,7 @@ def _prefix_time(prefix: str):
     except ValueError:
         return None
     if dt.tzinfo is None:
-        dt = dt.replace(tzinfo=timezone.utc)
+        dt = dt.replace(tzinfo=UTC)
     return dt.timestamp()
 
 
@@ -100,7 +100,7 @@ def parse_log(text: str):
             t = _prefix_time(rest[:i])
         sentence = rest[i:].strip()
         f = sentence.split(",")
-        if len(f) < 7 or not f[0][3:6] in ("VDM", "VDO"):
+        if len(f) < 7 or f[0][3:6] not in ("VDM", "VDO"):
             skipped += 1
             continue
         try:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-SHIP_COLORS = ("tab:red", "tab:brown", "tab:olive", "tab:cyan", "tab:pink", "tab:gray")
+SHIP_COLORS = ("darkred", "saddlebrown", "darkolivegreen", "teal", "indigo", "dimgray")
 ENCOUNTER_COLORS = {
     "head-on": "tab:red", "crossing-give-way": "tab:orange", "crossing-stand-on": "tab:green",
     "overtaking": "tab:purple", "overtaken": "tab:blue", "static": "0.5", "none": "0.8",
@@ -52,7 +52,7 @@ def draw_ships(ax, result, idx=(), tracks: bool = True, label: bool = True) -> l
     for s in range(rec.n_ships):
         if tracks:
             xy = rec.states[:, s, 0:2]
-            (ln,) = ax.plot(xy[:, 0], xy[:, 1], "-", color=_color(s), lw=0.8, alpha=0.6,
+            (ln,) = ax.plot(xy[:, 0], xy[:, 1], "-.", color=_color(s), lw=0.8, alpha=0.7,
                             label=f"ship {rec.names[s]}" if label else None, zorder=4)
             artists.append(ln)
         for k in idx:
