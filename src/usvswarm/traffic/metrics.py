@@ -163,6 +163,7 @@ def _encounter(s, i0, i1, t, cen, states, enc, d_hull, e_dom, hit, dec_t, acted,
     kind = Encounter(int(enc[i0, s]))
     seg = slice(i0, i1 + 1)
     cpa_m = float(np.min(d_hull[seg, s]))
+    cpa_m = cpa_m if np.isfinite(cpa_m) else None
     win = (dec_t >= t[i0] - 2 * interval) & (dec_t <= t[i1])
     judged = dec_enc[win, s] if dec_enc.size else np.zeros(0, int)
     judged = judged[judged != int(Encounter.NONE)]
@@ -174,11 +175,12 @@ def _encounter(s, i0, i1, t, cen, states, enc, d_hull, e_dom, hit, dec_t, acted,
     # barycentre at its closest approach, in the ship's frame (x ahead, y to port)
     st = states[seg, s]
     rel = cen[seg] - st[:, 0:2]
-    k = int(np.argmin(np.hypot(rel[:, 0], rel[:, 1])))
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    k = int(np.argmin(np.where(np.isfinite(dist), dist, np.inf)))
     local = to_ship_frame(rel[k], 0.0, st[k, 2])
     a, b = axes_for(dom_ab[s:s + 1], st[k:k + 1, 3])
     e_c = float(elliptic_distance(local, a[0] + radius[i0 + k], b[0] + radius[i0 + k]))
-    close = e_c < enc_margin
+    close = bool(np.isfinite(e_c) and e_c < enc_margin)
     ok = not bool(hit[seg, s].any())
     entered = bool(np.any(e_dom[seg, s] < 1.0))
     if kind is Encounter.HEAD_ON:
