@@ -132,3 +132,19 @@ def test_traffic_section_defaults_cite_sbmpc_grid():
     t = TrafficSection()
     assert len(t.course_offsets_deg) == 13 and t.speed_factors == (0.0, 0.5, 1.0)
     assert t.horizon_s == 300.0 and not t.has_traffic
+
+
+def test_imazu_ships_back_traced_to_one_cpa_and_cases_parsed():
+    from usvswarm.pipeline import resolve_map
+    from usvswarm.traffic.imazu import IMAZU_CASES, TCPA_S, case_scenario, parse_cases
+    from usvswarm.traffic.ships import resolve_ship
+
+    assert len(IMAZU_CASES) == 22 and parse_cases("1-3,7") == [1, 2, 3, 7]
+    with pytest.raises(ScenarioError, match="--cases"):
+        parse_cases("0-30")
+    sc = case_scenario(13, 3)
+    grid = resolve_map(sc.map)
+    p_cpa = np.array(sc.path.waypoints_m[0]) + [0.0, TCPA_S * sc.guidance.speed_mps]
+    for spec in sc.traffic.ships:
+        st = resolve_ship(spec, grid, "imazu").states([TCPA_S])[0]
+        np.testing.assert_allclose(st[:2], p_cpa, atol=1e-6)
