@@ -67,13 +67,33 @@ def bench_step(n: int, n_ships: int, sim_s: float, rng, repeats: int = 3) -> dic
         simulate(path, None, pos, head, swarm=swarm, config=SimConfig(dt_s=0.1, t_max_s=1.0),
                  traffic=tr, traffic_params=prm, initial_speed_mps=1.0)
     times = {name: [] for name, _, _ in runs}
-    for _ in range(repeats):  # interleaved, so that load changes hit every variant alike
-        for name, tr, prm in runs:
+    for r in range(repeats):  # interleaved and rotated, so load changes hit every variant alike
+        for name, tr, prm in runs[r % 3:] + runs[:r % 3]:
             t0 = time.perf_counter()
             simulate(path, None, pos, head, swarm=swarm, config=cfg, traffic=tr,
                      traffic_params=prm, initial_speed_mps=1.0)
             times[name].append(time.perf_counter() - t0)
     return {name: statistics.median(v) for name, v in times.items()}
+
+
+def bench_repulsion(n: int, n_ships: int, repeats: int, rng) -> float:
+    """ms per call of the per-vehicle domain repulsion kernel (n USVs, n_ships ships)."""
+    from usvswarm.traffic.domain import domain_table, ship_repulsion_kernel
+
+    pos = rng.uniform(-200, 200, (n, 2))
+    p, c, v = _ships(n_ships, rng, (0.0, 0.0), spread=300.0)
+    ships = np.ascontiguousarray(np.column_stack([p, c, v]))
+    dom = domain_table(np.full(n_ships, 60.0), np.full(n_ships, 12.0))
+    act = np.ones(n, np.bool_)
+    flag = np.zeros(n, np.bool_)
+    times = []
+    for _ in range(repeats + 2):
+        sr = np.ones(n)
+        hr = np.zeros(n)
+        t0 = time.perf_counter()
+        ship_repulsion_kernel(pos, act, ships, dom, 1.0, 0.2, 1.5, sr, hr, flag)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times[2:]) * 1e3
 
 
 def main(argv=None) -> None:
@@ -93,6 +113,8 @@ def main(argv=None) -> None:
     for s in (1, 10, 50):
         ms = bench_decision(s, a.repeats, rng)
         print(f"  {s:>5} {ms:>12.3f} {ms / floor:>16.1f}")
+    rep = bench_repulsion(a.vehicles, a.ships, a.repeats, rng)
+    print(f"Domain repulsion kernel, {a.vehicles} USVs x {a.ships} ships: {rep:.3f} ms per step")
     steps = int(round(a.sim_s / 0.1))
     res = bench_step(a.vehicles, a.ships, a.sim_s, rng, a.step_repeats)
     base = res["no ships"]

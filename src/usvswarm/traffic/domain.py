@@ -111,10 +111,13 @@ def _repel_one(x, y, ships_row, dom, gain):
         rest = ships_row[k, 3] < REST_SPEED_MPS
         a = dom[k, 2] if rest else dom[k, 0]
         b = dom[k, 3] if rest else dom[k, 1]
-        c = math.cos(ships_row[k, 2])
-        s = math.sin(ships_row[k, 2])
         dx = x - sx
         dy = y - ships_row[k, 1]
+        r_out = max(a, b)
+        if dx * dx + dy * dy >= r_out * r_out:  # outside the bounding circle: no trig
+            continue
+        c = math.cos(ships_row[k, 2])
+        s = math.sin(ships_row[k, 2])
         lx = c * dx + s * dy
         ly = -s * dx + c * dy
         e = math.sqrt((lx / a) ** 2 + (ly / b) ** 2)
