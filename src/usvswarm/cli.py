@@ -157,6 +157,12 @@ def _summary(sc, m: dict, out: Path) -> str:
         f"  simulated in {m['sim_wall_time_s']:.2f} s wall{_compile_note()}; outputs in {out}/ "
         "(report.html)",
     ]
+    if "ships" in m:  # traffic (usvswarm.traffic)
+        ok = sum(s["compliant"] for s in m["ships"])
+        lines.insert(2, f"  ships {len(m['ships'])}: min ship distance "
+                        f"{_fmt(m['min_ship_distance_m'], ' m')}  ship collisions "
+                        f"{m['ship_collisions']}  ship near misses {m['ship_near_misses']}  "
+                        f"COLREGs compliant {ok}/{len(m['ships'])}")
     return "\n".join(lines)
 
 
@@ -301,6 +307,15 @@ def cmd_sweep(args) -> int:
     return run_sweep_cli(args)
 
 
+def cmd_imazu(args) -> int:
+    from usvswarm.traffic.imazu import parse_cases, run_imazu
+
+    if args.vehicles < 1:
+        raise CliError(f"--vehicles {args.vehicles}: must be >= 1")
+    run_imazu(args.vehicles, parse_cases(args.cases), Path(args.out or "usvswarm-imazu"))
+    return 0
+
+
 # --------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     from usvswarm import __version__
@@ -375,6 +390,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--resume", action="store_true", help="run only the runs missing in --out")
     sw.add_argument("--no-progress", action="store_true")
     sw.set_defaults(func=cmd_sweep)
+
+    im = sub.add_parser("imazu", help="the 22 Imazu (1987) ship encounters, COLREGs on and off")
+    im.add_argument("--vehicles", type=int, default=3, help="number of USVs (default 3)")
+    im.add_argument("--cases", default="1-22", help="cases, e.g. 1-22 or 1,4,7-9")
+    im.add_argument("--out", help="output folder for imazu.csv and imazu.html "
+                                  "(default ./usvswarm-imazu)")
+    im.set_defaults(func=cmd_imazu)
     return p
 
 

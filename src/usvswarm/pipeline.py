@@ -265,6 +265,11 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         losses=tuple((lo.vehicle, lo.t_s) for lo in sc.sim.losses),
     )
     vparams = sc.vehicle.otter if vk is VehicleModel.OTTER else sc.vehicle.kinematic
+    traffic = None
+    if sc.traffic.has_traffic:  # ships (usvswarm.traffic)
+        from usvswarm.traffic.ships import build_traffic
+
+        traffic = build_traffic(sc.traffic, plan.grid, sc.base_dir)
     return simulate(
         plan.path,
         plan.grid,
@@ -283,6 +288,8 @@ def simulate_scenario(sc: Scenario, plan: Plan, progress=None):
         barrier=sc.swarm.barrier if sc.swarm.safety is SafetyLaw.BARRIER else None,
         reference=sc.vehicle.reference if sc.vehicle.reference.enabled else None,
         seed=sc.sim.seed,
+        traffic=traffic,
+        traffic_params=sc.traffic,
     )
 
 
@@ -360,6 +367,12 @@ def run_scenario(sc: Scenario, out_dir: str | Path = DEFAULT_OUT, *, overwrite: 
     files["path.csv"] = write_path_csv(plan.path, out)
     files["trajectories.csv"] = out / "trajectories.csv"  # written by _write_outputs
     files["metrics.json"] = write_json(out / "metrics.json", metrics)
+    if "traffic" in result.extras:  # ships.csv (usvswarm.traffic), read by replay and exports
+        from usvswarm.fileio import atomic_write
+
+        ships = result.extras["traffic"].to_frame(result.t)
+        files["ships.csv"] = atomic_write(
+            out / "ships.csv", lambda p: ships.to_csv(p, index=False, float_format="%.6f"))
     files.update(_write_outputs(sc, plan, result, metrics, out,
                                 animate if animate is not None else sc.outputs.animate))
     return RunOutcome(out, plan, result, metrics, files)

@@ -23,9 +23,11 @@ from usvswarm.params.planning import SAFETY_M_DEFAULT
 from usvswarm.params.reference import ReferenceParams
 from usvswarm.params.sensing import SensingParams
 from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation, SimConfig
+from usvswarm.params.traffic import TrafficSection
 from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
 
-BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000")
+BUILTIN_SCENARIOS = ("portsmouth", "paper-eq1", "narrow-passage", "open-water-1000",
+                     "portsmouth-ferry", "portsmouth-inbound")
 #: Largest open-water map, cells (``size_px`` rows x columns): 10^9 cells need ~32 GB to plan
 #: on (``usvswarm.pipeline.MAP_BYTES_PER_CELL``); the run also checks the memory it has.
 MAX_MAP_CELLS = 10**9
@@ -232,6 +234,7 @@ class Scenario:
     initial: InitialSection = field(default_factory=InitialSection)
     sim: SimSection = field(default_factory=SimSection)
     outputs: OutputsSection = field(default_factory=OutputsSection)
+    traffic: TrafficSection = field(default_factory=TrafficSection)
     #: folder relative map paths are read from (internal: set by :func:`load_scenario`,
     #: never a TOML key)
     base_dir: str = field(default=".", compare=False, metadata={"toml": False})

@@ -63,6 +63,7 @@ from usvswarm.params.guidance import (
     SW_SPEED_MAX,
     SW_SPEED_MIN,
     VT_COMPENSATE,
+    VT_NPARAMS,
     VT_SPEED,
 )
 
@@ -148,8 +149,11 @@ def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_
         ugx = 0.0
         ugy = 0.0
     else:
-        ugx = u_star * math.cos(psi_star)  # Eq. (12)
-        ugy = u_star * math.sin(psi_star)
+        psi_g = psi_star
+        if vt_params.shape[0] > VT_NPARAMS and math.isfinite(vt_params[VT_NPARAMS]):
+            psi_g = vt_params[VT_NPARAMS]  # course held for COLREGs (usvswarm.sim.traffic_hooks)
+        ugx = u_star * math.cos(psi_g)  # Eq. (12)
+        ugy = u_star * math.sin(psi_g)
     # aggregation, Eqs. (13)-(17), saturated by Eq. (16)
     if s_given.shape[0] == n:
         s = s_given

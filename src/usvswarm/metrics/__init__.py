@@ -148,6 +148,10 @@ def compute_metrics(
         }
         for i in range(N)
     ]
+    if "traffic" in result.extras:  # ships (usvswarm.traffic.metrics)
+        from usvswarm.traffic.metrics import traffic_metrics
+
+        out.update(traffic_metrics(result, collision_m=collision_m))
     return out
 
 

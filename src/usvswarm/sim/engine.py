@@ -36,7 +36,7 @@ from usvswarm.guidance.step import guidance_step_neighbours, neighbour_state_for
 from usvswarm.guidance.swarm import SwarmParams, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.memory import check_fits
-from usvswarm.params.guidance import VT_COMPENSATE, VT_SPEED
+from usvswarm.params.guidance import SW_SPEED_MAX, SW_SPEED_MIN, VT_COMPENSATE, VT_NPARAMS, VT_SPEED
 from usvswarm.params.reference import RF_LEAD, RF_NPARAMS, RF_ON, RF_PREDICT, ReferenceParams
 from usvswarm.params.sensing import BR_RANGE, BarrierParams, SensingParams, pair_sigma_m
 from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
@@ -52,6 +52,7 @@ from usvswarm.sensing.stage import (
     workspace,
 )
 from usvswarm.sim.result import SimResult
+from usvswarm.traffic.domain import ship_repulsion_kernel
 from usvswarm.vehicles import initial_state, params_array
 from usvswarm.vehicles.base import as_vehicle_model, ground_velocity_one, vehicle_step
 from usvswarm.vehicles.reference import reference_state, shape_references
@@ -127,14 +128,16 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
 @numba.njit(cache=True, inline="always")
 def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
                   land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
-                  rec, status, nb, sens):
+                  rec, status, nb, sens, traf):
     """Advance ``n_steps`` fixed steps from step index ``k0``; records every ``record_every``.
 
     Per-vehicle loops are ``prange`` (here and in the inlined guidance and vehicle kernels);
     sums over vehicles (barycentre) stay serial, so both entry points give identical numbers.
     ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle],
     ``nb`` the guidance's neighbour (Verlet-list) state, kept across steps; ``sens`` the
-    sensing, safety-filter and reference-shaping arrays (:func:`_sensing_tuple`).
+    sensing, safety-filter and reference-shaping arrays (:func:`_sensing_tuple`); ``traf`` =
+    (ships (n_steps, S, 4) ship states per step, ship_dom (S, 4) their domains, gain (1,))
+    for the last-resort domain repulsion (S = 0: no ships, nothing changes).
 
     Each step: measured positions and velocities; with imperfect sensing, the perceived
     neighbours (:mod:`usvswarm.sensing`) and their aggregation sums; guidance on the
@@ -145,6 +148,9 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     """
     r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
     flags, sn_p, br_p, rf_p, seed, radius, ws, ref_state = sens
+    ships, ship_dom, ship_gain = traf
+    in_domain = np.empty(n, np.bool_)
+    psi_g_over = vt_p.shape[0] > VT_NPARAMS and math.isfinite(vt_p[VT_NPARAMS])
     n = state.shape[0]
     vel = np.empty((n, 2))
     meas = np.empty((n, 2))
@@ -205,10 +211,14 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
         s_dot, rho, nu, psi_star, sref, href, shore, arrived, nb = guidance_step_neighbours(
             gpos, vel, state[:, 2], active, s_vt[0], path_ds, px, py, ppsi, land_index, res,
             cur12, vt_p, sw_p, nb, s_given)
+        if ships.shape[1] > 0:  # traffic: ship domains, outside the saturation
+            ship_repulsion_kernel(meas, active, ships[j], ship_dom, ship_gain[0],
+                                  sw_p[SW_SPEED_MIN], sw_p[SW_SPEED_MAX], sref, href, in_domain)
         if flags[F_BARRIER] and not arrived:
             u_star = vt_p[VT_SPEED]
-            barrier_stage(meas, vel, active, u_star * math.cos(psi_star),
-                          u_star * math.sin(psi_star), cur12, vt_p[VT_COMPENSATE] != 0.0,
+            psi_g = vt_p[VT_NPARAMS] if psi_g_over else psi_star  # COLREGs held course
+            barrier_stage(meas, vel, active, u_star * math.cos(psi_g),
+                          u_star * math.sin(psi_g), cur12, vt_p[VT_COMPENSATE] != 0.0,
                           offsets, index, p_pos, p_vel, p_age, p_ok, p_act,
                           not flags[F_PERCEIVE], sn_p, br_p, sw_p, cn, corr, sref, href, acted)
         if shaping:
@@ -273,21 +283,21 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
 @numba.njit(cache=True)
 def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
              land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status,
-             nb, sens):
+             nb, sens, traf):
     """:func:`_advance_body` on one thread (the fastest for small swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status, nb, sens)
+                         record_every, rec, status, nb, sens, traf)
 
 
 @numba.njit(cache=True, parallel=True)
 def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                       ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                      record_every, rec, status, nb, sens):
+                      record_every, rec, status, nb, sens, traf):
     """:func:`_advance_body` with its per-vehicle loops on all numba threads (large swarms)."""
     return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
                          ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status, nb, sens)
+                         record_every, rec, status, nb, sens, traf)
 
 
 def _record_bytes(n: int) -> int:
@@ -400,6 +410,8 @@ def simulate(
     barrier: BarrierParams | None = None,
     reference: ReferenceParams | None = None,
     seed: int = 0,
+    traffic=None,
+    traffic_params=None,
 ) -> SimResult:
     """Simulate the swarm along ``path`` on ``grid`` (None = open water); see module docstring.
 
@@ -408,6 +420,9 @@ def simulate(
     (None: the paper's law alone). ``reference``: reference shaping (None: the raw
     references of Eqs. 11-16). ``seed``: seeds the counter-based draws of the sensing
     models (packet loss, relative-sensor noise, broadcast phases).
+    ``traffic``: a :class:`usvswarm.traffic.ships.Traffic` and ``traffic_params`` its
+    :class:`usvswarm.params.traffic.TrafficSection` (COLREGs decisions between chunks, see
+    :mod:`usvswarm.sim.traffic_hooks`); the ships are recorded in ``extras["traffic"]``.
     """
     vt = vt or VirtualTargetParams()
     swarm = swarm or SwarmParams()
@@ -437,8 +452,15 @@ def simulate(
             f"the {MAX_STEPS:.0e} one run may take")
     record_every = max(1, int(round(config.record_dt_s / dt)))
     n_rec_max = n_total // record_every + 3
-    # chunks: progress between them; noise drawn per chunk (bounded memory)
+    # chunks: progress between them; noise drawn per chunk (bounded memory); with ships, the
+    # COLREGs decision interval (decisions are taken between chunks)
     chunk = max(1, min(2000, int(2_000_000 // max(n, 1))))
+    hook = _traffic_hook(traffic, traffic_params, table, grid, vt, dt)
+    vt_arr = vt.as_array()
+    no_ships = (np.zeros((1, 0, 4)), np.zeros((0, 4)), np.zeros(1))
+    traf = no_ships
+    if hook is not None and hook.enabled:
+        chunk = hook.chunk_steps
     per_chunk = min(n_rec_max, chunk // record_every + 3)
     use_noise = config.gps_noise_m > 0
     # the working set: state, per-vehicle arrays of the step (~64 doubles each), one chunk of
@@ -470,6 +492,9 @@ def simulate(
             if want > rec[0].shape[0]:
                 rec = _grow_records(rec, min(n_rec_max, max(want, 2 * rec[0].shape[0])), k * dt)
                 r_k = rec[-1]
+            if hook is not None:
+                vt_arr = hook.vt_array(vt.as_array(), k, state, s_vt[0], loss_t, cur2)
+                traf = hook.kernel_ships(k, m)
             if use_noise:
                 noise = gps_noise(rng, m, n, config.gps_noise_m, config.gps_noise_tau_s, dt,
                                   last_noise)
@@ -477,8 +502,8 @@ def simulate(
             else:
                 noise = np.zeros((1, 1, 2))
             done = advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py,
-                           ppsi, land_index, res, cur2, cur12, vt.as_array(), swarm.as_array(),
-                           model_id, veh_p, record_every, rec, status, nb, sens)
+                           ppsi, land_index, res, cur2, cur12, vt_arr, swarm.as_array(),
+                           model_id, veh_p, record_every, rec, status, nb, sens, traf)
             k += done
             if progress is not None:
                 progress(k * dt)
@@ -493,13 +518,14 @@ def simulate(
         if not arrived:
             # final sample at t_max (state after the last step)
             advance(1, k, dt, state.copy(), s_vt.copy(), loss_t, np.zeros((1, 1, 2)), False,
-                    table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt.as_array(),
+                    table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt_arr,
                     swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3), nb,
-                    _copy_sens(sens))
+                    _copy_sens(sens), hook.kernel_ships(k, 1) if hook is not None else no_ships)
     finally:
         numba.set_num_threads(saved_threads)
     m = int(r_k[0])
     r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, _ = rec
+    extras = {} if hook is None else {"traffic": hook.record(r_t[:m].copy())}
     return SimResult(
         t=r_t[:m].copy(),
         positions=r_pos[:m].copy(),
@@ -517,4 +543,15 @@ def simulate(
         arrived=bool(arrived),
         path_length_m=float(table.ds_m * (len(px) - 1)),
         dt_s=dt,
+        extras=extras,
     )
+
+
+def _traffic_hook(traffic, params, table, grid, vt, dt):
+    """The run's :class:`usvswarm.sim.traffic_hooks.TrafficHook` (None without ships)."""
+    if traffic is None or len(traffic) == 0:
+        return None
+    from usvswarm.params.traffic import TrafficSection
+    from usvswarm.sim.traffic_hooks import TrafficHook
+
+    return TrafficHook(traffic, params or TrafficSection(), table, grid, vt.as_array(), dt)

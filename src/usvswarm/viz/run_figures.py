@@ -65,4 +65,8 @@ def make_run_figures(result, grid, path, metrics, out_dir, eta_m: float = 3.0,
             out[name] = save_figure(fig, fig_dir / f"{name}.png")
         finally:
             close_figure(fig)
+    if "tracks" in wanted:  # ships (usvswarm.traffic): distance to each ship, encounters
+        from usvswarm.viz.traffic_figures import make_traffic_figures
+
+        out.update(make_traffic_figures(result, metrics, fig_dir, dpi=dpi))
     return out
