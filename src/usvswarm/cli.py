@@ -308,7 +308,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_imazu(args) -> int:
-    from usvswarm.traffic.imazu import parse_cases, run_imazu
+    from usvswarm.imazu import parse_cases, run_imazu
 
     if args.vehicles < 1:
         raise CliError(f"--vehicles {args.vehicles}: must be >= 1")

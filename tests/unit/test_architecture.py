@@ -59,10 +59,14 @@ ALLOWED: dict[str, set[str]] = {
     "sweep": FOUNDATION | {"fileio", "config", "params", "data", "maps", "planning",
                            "environment", "vehicles", "sensing", "traffic", "guidance", "sim",
                            "metrics", "scenario", "export", "viz", "pipeline"},
+    # the Imazu benchmark composes runs like a small sweep
+    "imazu": FOUNDATION | {"fileio", "config", "params", "data", "maps", "planning",
+                           "environment", "vehicles", "sensing", "traffic", "guidance", "sim",
+                           "metrics", "scenario", "export", "viz", "pipeline"},
     "cli": FOUNDATION | {"fileio", "config", "params", "data", "maps", "planning",
                          "environment", "vehicles", "sensing", "traffic", "guidance", "sim",
                          "metrics", "scenario", "export", "viz", "pipeline", "sweep",
-                         "__root__"},
+                         "imazu", "__root__"},
     # ``usvswarm/__init__.py``: the public API, resolved lazily by importlib (no statements)
     "__root__": set(),
 }
@@ -70,6 +74,7 @@ ALLOWED: dict[str, set[str]] = {
 #: the drawing and export back ends of a run, and the sweep's figures.
 LAZY_ONLY: set[tuple[str, str]] = {
     ("pipeline", "viz"), ("pipeline", "export"), ("sweep", "viz"), ("sweep", "export"),
+    ("imazu", "viz"), ("imazu", "pipeline"), ("cli", "imazu"),
     ("cli", "viz"), ("cli", "export"), ("cli", "sweep"), ("cli", "pipeline"),
     ("cli", "sim"), ("cli", "maps"), ("cli", "planning"),
     # SimResult.plot() hands off to viz (STYLE rule 6: results have a .plot() delegating)

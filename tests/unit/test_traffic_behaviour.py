@@ -54,7 +54,7 @@ def test_sbmpc_nominal_without_ships_and_beyond_sensor_range():
 
 
 def test_crossing_ship_swarm_keeps_clear_and_paper_law_collides():
-    from usvswarm.traffic.imazu import run_case
+    from usvswarm.imazu import run_case
 
     on, _ = run_case(2, 3, True)  # a ship from starboard crossing ahead: we give way
     off, _ = run_case(2, 3, False)

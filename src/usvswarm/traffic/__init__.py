@@ -6,5 +6,5 @@
 * :mod:`~usvswarm.traffic.domain`: hull and ship-domain ellipses, last-resort repulsion;
 * :mod:`~usvswarm.traffic.sbmpc`: scenario-based MPC for the swarm as one vessel;
 * :mod:`~usvswarm.traffic.metrics`: ship distances, collisions, encounters, compliance;
-* :mod:`~usvswarm.traffic.imazu`: the 22 Imazu (1987) encounters.
+* the 22 Imazu (1987) encounters are run by :mod:`usvswarm.imazu` (it composes runs).
 """

@@ -149,7 +149,7 @@ def run_imazu(n_vehicles: int = 3, cases=range(1, 23), out_dir=None, echo=print)
 def _case_png(case, on, off) -> bytes:
     import io
 
-    from usvswarm.viz.figures import close_figure, new_figure
+    from usvswarm.viz.canvas import close_figure, new_figure
     from usvswarm.viz.traffic_figures import draw_ships
 
     fig = new_figure((6.0, 3.0), 80)
