@@ -149,9 +149,9 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
     flags, sn_p, br_p, rf_p, seed, radius, ws, ref_state = sens
     ships, ship_dom, ship_gain = traf
-    in_domain = np.empty(n, np.bool_)
     psi_g_over = vt_p.shape[0] > VT_NPARAMS and math.isfinite(vt_p[VT_NPARAMS])
     n = state.shape[0]
+    in_domain = np.empty(n, np.bool_)
     vel = np.empty((n, 2))
     meas = np.empty((n, 2))
     active = np.empty(n, np.bool_)
