@@ -4,7 +4,12 @@ Compares the compiled engine (``usvswarm.sim.engine.simulate``: one numba loop o
 with a plain-numpy step loop of the same equations (VT guidance, all-pairs saturated
 aggregation, kinematic vehicles) measured in the same run. Then the wall time of one whole
 simulation step at large N, on one thread and on all numba threads (the engine threads its
-per-vehicle loops from ``THREADED_MIN_N`` vehicles).
+per-vehicle loops from ``THREADED_MIN_N`` vehicles), with the neighbour search the engine
+picks by default (``auto``: the Verlet list kept across steps) and with the cell list
+rebuilt every step, measured in the same run; ``vehicles`` is the vehicle kernel alone
+(``vehicle_step``, same swarm), the floor under the whole step. One-thread times are the
+process CPU time (``time.process_time``: a machine shared with other jobs inflates the
+wall clock, much less the CPU time of this process); threaded times are wall-clock.
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
@@ -24,6 +29,8 @@ from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.maps.grid import GridMap
 from usvswarm.planning.paths import SplinePath
 from usvswarm.sim.engine import SimConfig, initial_formation, simulate
+from usvswarm.vehicles import VehicleModel, initial_state, params_array
+from usvswarm.vehicles.base import vehicle_step
 
 
 def numpy_reference(path, pos, psi, t_max_s, dt=0.1, vt=None, sw=None):
@@ -99,28 +106,58 @@ def main(argv=None):
     print()
     default_threads = numba.get_num_threads()
     print(f"whole step (measured guidance + vehicles + bookkeeping, ms; setup excluded by "
-          f"differencing {STEPS_A} and {STEPS_B} steps); target at N = 16384: < 5 ms")
-    print(f"{'N':>6} {'model':>10} {'1 thread':>9} {f'{default_threads} threads':>10} {'speed-up':>9}")
+          f"differencing {STEPS_A} and {STEPS_B} steps; best of {REPEATS}); target at N = 16384: "
+          "< 5 ms on one thread")
+    print(f"{'N':>6} {'model':>10} {'search':>10} {'1 thr cpu':>10} {'1 thr wall':>10} "
+          f"{f'{default_threads} thr wall':>10} {'vehicles':>9}")
     for n in [int(s) for s in args.step_sizes.split(",") if s]:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
-        sw = SwarmParams(visibility_m=18.0)  # ~30 neighbours each in a 6 m lattice
         for model in ("kinematic", "otter"):
-            ms = [step_ms(path, pos, psi, model, sw, th) for th in (1, 0)]
-            print(f"{n:>6} {model:>10} {ms[0]:>9.2f} {ms[1]:>10.2f} {ms[0] / ms[1]:>8.2f}x")
+            veh = vehicles_ms(pos, psi, model)
+            for search in ("auto", "cell-list"):
+                sw = SwarmParams(visibility_m=18.0, neighbours=search)  # ~30 neighbours (6 m lattice)
+                cpu = step_ms(path, pos, psi, model, sw, 1, time.process_time)
+                wall = step_ms(path, pos, psi, model, sw, 1, time.perf_counter)
+                par = step_ms(path, pos, psi, model, sw, 0, time.perf_counter)
+                name = "verlet" if search == "auto" else search
+                print(f"{n:>6} {model:>10} {name:>10} {cpu:>10.2f} {wall:>10.2f} {par:>10.2f} "
+                      f"{veh:>9.2f}", flush=True)
+
+
+def vehicles_ms(pos, psi, model, steps=20) -> float:
+    """CPU time (ms) of one ``vehicle_step`` of the swarm on one thread, best of ``steps``."""
+    m = VehicleModel[model.upper()]
+    state = initial_state(m, pos, psi, 0.5, None)
+    vp = params_array(m, None)
+    n = pos.shape[0]
+    sref, href, cur, act = np.full(n, 1.0), psi + 0.1, np.zeros(2), np.ones(n, np.bool_)
+    saved = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        vehicle_step(int(m), state, sref, href, cur, 0.1, vp, act)
+        best = math.inf
+        for _ in range(steps):
+            t0 = time.process_time()
+            vehicle_step(int(m), state, sref, href, cur, 0.1, vp, act)
+            best = min(best, time.process_time() - t0)
+    finally:
+        numba.set_num_threads(saved)
+    return best * 1e3
 
 
 STEPS_A, STEPS_B = 20, 120
+REPEATS = 5
 
 
-def step_ms(path, pos, psi, model, sw, threads, repeats=5) -> float:
-    """Wall time of one simulation step (ms), recording every 0.5 s as a scenario does: best
-    over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
+def step_ms(path, pos, psi, model, sw, threads, clock=time.perf_counter, repeats=REPEATS) -> float:
+    """Time of one simulation step (ms) on ``clock``, recording every 0.5 s as a scenario does:
+    best over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
     cancels the per-run set-up."""
     def run(steps):
-        t0 = time.perf_counter()
+        t0 = clock()
         simulate(path, None, pos, psi, vehicle=model, swarm=sw,
                  config=SimConfig(t_max_s=steps * 0.1, record_dt_s=0.5, threads=threads))
-        return time.perf_counter() - t0
+        return clock() - t0
 
     run(2)  # compile / load the cache
     best = math.inf

@@ -3,7 +3,10 @@
 For each swarm size N, vehicles are spread uniformly at a density giving ~30 neighbours
 within ``visibility_m`` each. Timed per step (best of several repeats):
 
-* ``cell``      cell-list kernel, serial (what ``guidance_step`` uses by default above N = 64)
+* ``verlet``    Verlet-list sum, serial, on a list built beforehand (what the engine runs on
+                the steps that reuse the list; ``SwarmParams.verlet_skin_m`` default skin)
+* ``build ms``  one Verlet-list build (paid every few steps: see ``bench_sim.py``)
+* ``cell``      cell-list kernel, serial (rebuilt every step; one-off calls above N = 64)
 * ``cell_par``  cell-list kernel with prange over vehicles (``interaction_sum_cell_list_parallel``)
 * ``allpairs``  exact O(N^2) numba kernel
 * ``numpy``     plain numpy O(N^2) reference (skipped above --numpy-max)
@@ -11,13 +14,18 @@ within ``visibility_m`` each. Timed per step (best of several repeats):
                 neighbour lists (CSR) doing one sqrt and one divide per pair, nothing else
 * ``limit_simd`` the same loop compiled with the kernel's fastmath flags (vectorised with
                 gathers): a stricter limit
-* ``step``      the whole ``guidance_step`` (VT + aggregation + shore + references), serial
-* ``step_par``  the same step on all numba threads (as the engine runs it for large swarms)
+* ``step``      the whole guidance step (VT + aggregation + shore + references), serial, with
+                the Verlet list kept across calls (``guidance_step_neighbours``) and, in
+                ``step_cell``, with the cell list (``guidance_step``)
+* ``step_par``  the Verlet step on all numba threads (as the engine runs it for large swarms)
 
-Rates are in-range (ordered) pair interactions per second; ``%lim`` is the ratio of a
-kernel's per-core rate to the limit (``%simd`` to limit_simd). Target: serial cell kernel
->= 50 % of the limit. The whole simulation step (guidance + vehicles) is timed by
-``bench_sim.py``.
+Rates are in-range (ordered) pair interactions per second; ``%simd`` is the ratio of a
+kernel's per-core rate to limit_simd (the vectorised limit loop), ``%lim`` to limit.
+Target (issue 12): Verlet >= 60 % of limit_simd. Times are the best of repeated calls
+measured with the process CPU clock (``time.process_time``), which a machine shared with
+other jobs disturbs much less than the wall clock (threaded kernels: wall clock); ``--wall``
+uses the wall clock throughout. The
+whole simulation step (guidance + vehicles) is timed by ``bench_sim.py``.
 
     python benchmarks/bench_swarm.py
     python benchmarks/bench_swarm.py --sizes 1024 16384 --threads 1
@@ -33,13 +41,16 @@ import numba
 import numpy as np
 
 from usvswarm.guidance.interaction import _FASTMATH
+from usvswarm.guidance.step import neighbour_state_for
 from usvswarm.guidance.swarm import (
     SwarmParams,
     guidance_step,
+    guidance_step_neighbours,
     interaction_sum_all_pairs,
     interaction_sum_cell_list,
     interaction_sum_cell_list_parallel,
 )
+from usvswarm.guidance.verlet import verlet_build, verlet_sum
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 
 NEIGHBOURS = 30.0
@@ -48,10 +59,11 @@ NEIGHBOURS = 30.0
 @numba.njit(cache=True, parallel=True)
 def _guidance_step_threaded(positions, velocities, headings, active, s_m, path_ds_m, path_x,
                             path_y, path_psi, land_index, resolution_m, current_en, vt_params,
-                            swarm_params):
-    """``guidance_step`` with its per-vehicle ``prange`` loops on all numba threads."""
-    return guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_x, path_y,
-                         path_psi, land_index, resolution_m, current_en, vt_params, swarm_params)
+                            swarm_params, nb):
+    """``guidance_step_neighbours`` with its per-vehicle ``prange`` loops on all numba threads."""
+    return guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m,
+                                    path_x, path_y, path_psi, land_index, resolution_m,
+                                    current_en, vt_params, swarm_params, nb)
 
 
 @numba.njit(cache=True)
@@ -121,15 +133,20 @@ def neighbour_csr(positions, r):
     return np.cumsum(ptr), j.astype(np.int64)
 
 
-def best_time(fn, min_total_s=0.2, max_repeats=200) -> float:
+CLOCK = time.process_time
+
+
+def best_time(fn, min_total_s=0.2, max_repeats=200, clock=None) -> float:
+    """Best time of repeated calls of ``fn`` (s), on ``CLOCK`` (or ``clock``)."""
+    clock = clock or CLOCK
     fn()
     best = math.inf
     total = 0.0
     k = 0
     while (total < min_total_s and k < max_repeats) or k < 3:
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        dt = time.perf_counter() - t0
+        dt = clock() - t0
         best = min(best, dt)
         total += dt
         k += 1
@@ -148,7 +165,16 @@ def run_size(n, p: SwarmParams, rng, threads, numpy_max, allpairs_max) -> str:
     t_simd = best_time(lambda: _limit_loop_simd(*lim_args))
     t_cell = best_time(lambda: interaction_sum_cell_list(pos, act, prm, out))
     ref = out.copy()
-    t_par = best_time(lambda: interaction_sum_cell_list_parallel(pos, act, prm, out))
+    vp = SwarmParams(visibility_m=p.visibility_m, neighbours="verlet")
+    vprm = vp.as_array()
+    nb = verlet_build(pos, act, vprm, neighbour_state_for(pos, vp))
+    t_build = best_time(lambda: verlet_build(pos, act, vprm, nb), min_total_s=0.05)
+    t_verlet = best_time(lambda: verlet_sum(pos, act, vprm, out, nb))
+    if not np.allclose(out, ref, rtol=0, atol=1e-12 * max(1.0, np.abs(ref).max())):
+        raise RuntimeError("Verlet list and cell list disagree")
+    # threaded kernels: wall clock (the CPU clock adds up the threads)
+    t_par = best_time(lambda: interaction_sum_cell_list_parallel(pos, act, prm, out),
+                      clock=time.perf_counter)
     if not np.allclose(out, ref, rtol=0, atol=1e-9):
         raise RuntimeError("parallel and serial cell-list kernels disagree")
     all_s = np_s = f"{'-':>9}"
@@ -165,17 +191,18 @@ def run_size(n, p: SwarmParams, rng, threads, numpy_max, allpairs_max) -> str:
     land = np.full((2, 1, 1), -1, np.int64)
     cur = np.zeros((1, 2))
     vt = VirtualTargetParams().as_array()
-    step_prm = SwarmParams().as_array()
     step_args = (pos, zeros, heads, act, 10.0, 0.5, path_x, path_y, path_y, land, 1.0, cur, vt,
-                 step_prm)
-    t_step = best_time(lambda: guidance_step(*step_args))
-    t_step_par = best_time(lambda: _guidance_step_threaded(*step_args))
+                 SwarmParams(visibility_m=p.visibility_m).as_array())
+    t_step_cell = best_time(lambda: guidance_step(*step_args))
+    t_step = best_time(lambda: guidance_step_neighbours(*step_args, nb))
+    t_step_par = best_time(lambda: _guidance_step_threaded(*step_args, nb), clock=time.perf_counter)
     r_lim, r_simd = npairs / t_lim, npairs / t_simd
-    r_cell, r_par = npairs / t_cell, npairs / t_par
-    return (f"{n:>6} {npairs:>9} {r_lim / 1e6:8.1f}M {r_simd / 1e6:8.1f}M {r_cell / 1e6:8.1f}M "
+    r_cell, r_par, r_ver = npairs / t_cell, npairs / t_par, npairs / t_verlet
+    return (f"{n:>6} {npairs:>9} {r_lim / 1e6:8.1f}M {r_simd / 1e6:8.1f}M {r_ver / 1e6:8.1f}M "
+            f"{100 * r_ver / r_simd:5.0f}% {1e3 * t_build:8.2f} {r_cell / 1e6:8.1f}M "
             f"{100 * r_cell / r_lim:4.0f}% {100 * r_cell / r_simd:5.0f}% {r_par / 1e6:8.1f}M "
             f"{100 * r_par / (threads * r_lim):8.0f}% {all_s} {np_s} {1e3 * t_step:8.3f} "
-            f"{1e3 * t_step_par:8.3f}")
+            f"{1e3 * t_step_cell:9.3f} {1e3 * t_step_par:8.3f}")
 
 
 def main(argv=None):
@@ -185,17 +212,23 @@ def main(argv=None):
     ap.add_argument("--numpy-max", type=int, default=4096)
     ap.add_argument("--allpairs-max", type=int, default=16384)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--wall", action="store_true", help="time with the wall clock")
     args = ap.parse_args(argv)
+    global CLOCK
+    if args.wall:
+        CLOCK = time.perf_counter
     if args.threads is not None:
         numba.set_num_threads(args.threads)
     threads = numba.get_num_threads()
     rng = np.random.default_rng(args.seed)
     p = SwarmParams(neighbours="cell-list")
     print(f"numba threads: {threads}; ~{NEIGHBOURS:.0f} neighbours within {p.visibility_m} m; "
-          "rates: in-range ordered pair interactions / s (M = 1e6)")
-    print(f"{'N':>6} {'pairs':>9} {'limit':>9} {'lim_simd':>9} {'cell':>9} {'%lim':>5} {'%simd':>6} "
+          f"rates: in-range ordered pair interactions / s (M = 1e6); Verlet skin "
+          f"{p.verlet_skin_m} m; {'wall' if args.wall else 'process CPU'} clock")
+    print(f"{'N':>6} {'pairs':>9} {'limit':>9} {'lim_simd':>9} {'verlet':>9} {'%simd':>6} "
+          f"{'build ms':>8} {'cell':>9} {'%lim':>5} {'%simd':>6} "
           f"{'cell_par':>9} {'%lim/core':>9} {'allpairs':>9} {'numpy':>9} {'step ms':>8} "
-          f"{'step_par':>8}")
+          f"{'step_cell':>9} {'step_par':>8}")
     for n in args.sizes:
         print(run_size(n, p, rng, threads, args.numpy_max, args.allpairs_max), flush=True)
 

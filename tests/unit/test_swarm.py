@@ -174,3 +174,170 @@ def test_guidance_does_not_steer_into_the_shore():
     assert g.speed_ref_mps[0] == SW.speed_max_mps  # |f| = 15 - 10.5 = 4.5 m/s, clipped
     far = guidance([[40.0, 30.5]], [[-1.0, 0.0]], [math.pi], 160.0, west, grid=grid)
     assert not far.shore_active[0] and abs(abs(far.heading_ref_rad[0]) - math.pi) < 1e-9
+
+
+# -- one enum for the neighbour search; the old use_cell_list key -----------------------------
+def test_neighbours_enum_toml_strings_and_legacy_key():
+    from usvswarm.config import from_dict, to_dict
+    from usvswarm.errors import ScenarioError
+    from usvswarm.params.guidance import SW_METHOD
+
+    assert [m.value for m in NeighbourMethod] == ["auto", "all-pairs", "cell-list", "verlet"]
+    assert SwarmParams().neighbours is NeighbourMethod.AUTO
+    assert SwarmParams(neighbours="cell_list").neighbours is NeighbourMethod.CELL_LIST
+    assert NeighbourMethod(2) is NeighbourMethod.VERLET  # kernel code
+    assert SwarmParams(neighbours="verlet").as_array()[SW_METHOD] == 2.0
+    # the deprecated key is folded into neighbours and never written back
+    assert SwarmParams(use_cell_list=True) == SwarmParams(neighbours="cell-list")
+    assert SwarmParams(use_cell_list=False).neighbours is NeighbourMethod.ALL_PAIRS
+    assert SwarmParams(use_cell_list=True).use_cell_list is None
+    with pytest.raises(GuidanceError, match="contradicts"):
+        SwarmParams(use_cell_list=True, neighbours="verlet")
+    with pytest.raises(GuidanceError, match="neighbours must be one of"):
+        SwarmParams(neighbours="kd-tree")
+    old = from_dict(SwarmParams, {"use_cell_list": True, "alpha": 0.3})
+    assert old.neighbours is NeighbourMethod.CELL_LIST
+    dumped = to_dict(old)
+    assert dumped["neighbours"] == "cell-list" and "use_cell_list" not in dumped
+    assert from_dict(SwarmParams, dumped) == old  # round trip
+    assert to_dict(SwarmParams(neighbours="verlet"))["neighbours"] == "verlet"
+    with pytest.raises(ScenarioError, match="verlet"):  # the error names the allowed values
+        from_dict(SwarmParams, {"neighbours": "fast"}, where="s.toml: ", prefix="swarm.")
+    assert SwarmParams().to_dict()["neighbours"] == "auto"
+
+
+def test_params_are_numba_free_and_old_paths_work():
+    import subprocess
+    import sys
+
+    code = ("import sys; import usvswarm.params.guidance as p; "
+            "assert 'numba' not in sys.modules, 'numba imported'; "
+            "assert p.SwarmParams().as_array().shape == (p.SW_NPARAMS,)")
+    subprocess.run([sys.executable, "-c", code], check=True)
+    import importlib
+
+    import usvswarm.guidance.swarm as old
+    from usvswarm.errors import GuidanceError as E
+
+    vt = importlib.import_module("usvswarm.guidance.virtual_target")  # the attribute is the function
+
+    assert old.SwarmParams is SwarmParams and old.NeighbourMethod is NeighbourMethod
+    assert vt.VirtualTargetParams().as_array()[vt.VT_SPEED] == 1.0
+    assert GuidanceError is E and old.GuidanceError is E
+
+
+# -- Verlet list -------------------------------------------------------------------------------
+def test_verlet_rebuilds_only_beyond_half_the_skin():
+    from usvswarm.guidance import VerletList
+
+    rng = np.random.default_rng(11)
+    p = SwarmParams(visibility_m=20.0, verlet_skin_m=2.0)
+    pos = rng.uniform(0, 150, (120, 2))
+    v = VerletList(120, p)
+    v.interaction_sum(pos)
+    assert v.stats["builds"] == 1
+    moved = pos.copy()
+    moved[7] += [0.99, 0.0]  # < skin/2: the list still holds every neighbour
+    s = v.interaction_sum(moved)
+    assert v.stats["builds"] == 1
+    np.testing.assert_allclose(s, interaction_sum(moved, p, method=NeighbourMethod.CELL_LIST), atol=1e-12)
+    moved[7] += [0.02, 0.0]  # now 1.01 m > skin/2: rebuilt
+    v.interaction_sum(moved)
+    assert v.stats["builds"] == 2
+    act = np.ones(120, bool)
+    act[3] = False  # a loss rebuilds too (inactive neighbours are listed apart)
+    s = v.interaction_sum(moved, act)
+    assert v.stats["builds"] == 3
+    np.testing.assert_allclose(s, interaction_sum(moved, p, act, NeighbourMethod.CELL_LIST), atol=1e-12)
+
+
+def test_verlet_falls_back_to_the_cell_list_under_white_noise():
+    """White position noise beyond the skin forces a rebuild every step: after one window the
+    cell list takes over for COOL_STEPS steps, with the same numbers."""
+    from usvswarm.guidance import VerletList
+    from usvswarm.guidance.verlet import COOL_STEPS, WINDOW
+
+    rng = np.random.default_rng(12)
+    p = SwarmParams(visibility_m=20.0, verlet_skin_m=1.0)
+    base = rng.uniform(0, 200, (150, 2))
+    v = VerletList(150, p)
+    for _ in range(WINDOW + 10):
+        pos = base + rng.normal(0.0, 1.0, base.shape)
+        s = v.interaction_sum(pos)
+        np.testing.assert_allclose(s, interaction_sum(pos, p, method=NeighbourMethod.CELL_LIST), atol=1e-12)
+    st = v.stats
+    assert st["fallbacks"] == 1 and st["builds"] == WINDOW and st["cell_list_steps"] == 10
+    # slow motion: the list is reused (one build per many steps) once the fall-back is over
+    quiet = VerletList(150, p)
+    for k in range(3 * WINDOW):
+        quiet.interaction_sum(base + 0.01 * k)
+    assert quiet.stats["builds"] <= 2 and quiet.stats["fallbacks"] == 0
+    assert COOL_STEPS > WINDOW
+
+
+def test_verlet_grows_its_candidate_array_and_skips_non_finite():
+    from usvswarm.guidance import neighbour_state
+    from usvswarm.guidance.step import interaction_sum_neighbours
+
+    rng = np.random.default_rng(13)
+    pos = rng.uniform(0, 60, (90, 2))
+    prm = SwarmParams(neighbours="verlet").as_array()
+    nb = neighbour_state(90, capacity=0)
+    out = np.empty((90, 2))
+    nb2 = interaction_sum_neighbours(pos, np.ones(90, bool), prm, out, nb)
+    assert nb2[6].shape[0] > 0 and nb[6].shape[0] == 0  # a new, larger candidate array
+    np.testing.assert_allclose(out, interaction_sum(pos, method=NeighbourMethod.ALL_PAIRS), atol=1e-12)
+    # the caller still holding the old tuple gets a rebuild, never a stale list
+    out2 = np.empty((90, 2))
+    interaction_sum_neighbours(pos, np.ones(90, bool), prm, out2, nb)
+    np.testing.assert_allclose(out2, out, atol=1e-12)
+    bad = pos.copy()
+    bad[5] = np.nan
+    interaction_sum_neighbours(bad, np.ones(90, bool), prm, out2, nb2)
+    assert np.all(out2[5] == 0.0) and np.all(np.isfinite(out2))
+
+
+def test_engine_verlet_threaded_equals_serial_and_cell_list(monkeypatch):
+    """The engine keeps the Verlet state across steps: serial == threaded bit for bit, and the
+    run stays within rounding-driven drift of the cell-list run."""
+    import numba
+
+    import usvswarm.sim.engine as eng
+    from usvswarm.planning.paths import SplinePath
+    from usvswarm.sim.engine import SimConfig, initial_formation, simulate
+
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [300.0, 80.0], [600.0, 0.0]]))
+    pos, psi = initial_formation(path, 80, "grid", spacing_m=7.0)
+    monkeypatch.setattr(eng, "THREADED_MIN_N", 4)
+
+    def run(method, threads):
+        sw = SwarmParams(visibility_m=25.0, neighbours=method)
+        cfg = SimConfig(t_max_s=20.0, record_dt_s=0.5, threads=threads, losses=((3, 8.0),))
+        return simulate(path, None, pos, psi, vehicle="kinematic", swarm=sw, config=cfg)
+
+    v1 = run("verlet", 1)
+    c1 = run("cell-list", 1)
+    assert np.abs(v1.positions - c1.positions).max() < 1e-6
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        v2 = run("verlet", 2)
+        for field in ("positions", "headings", "speed_ref", "heading_ref", "centroid"):
+            assert np.array_equal(getattr(v1, field), getattr(v2, field)), field
+
+
+def test_shore_quick_rejection_changes_nothing():
+    """The one-lookup test that a vehicle is far from land gives the 3 x 3 search's result."""
+    from usvswarm.guidance.shore import _surely_beyond, nearest_land_point
+
+    rng = np.random.default_rng(21)
+    land = rng.random((80, 90)) < 0.01
+    land[30:40, 50:70] = True
+    grid = GridMap(land, resolution_m=2.0)
+    idx = np.ascontiguousarray(grid.nearest_land_index, dtype=np.int64)
+    pts = rng.uniform(-20.0, 200.0, (4000, 2))
+    for rng_m in (3.0, 15.0, 40.0):
+        for x, y in pts:
+            if _surely_beyond(x, y, idx, 2.0, rng_m):
+                assert nearest_land_point(x, y, idx, 2.0)[0] >= rng_m
+    f, on, d = shore_repulsion(pts, grid)
+    assert np.array_equal(on, d < SW.shore_range_m)
+    assert np.all(f[~on] == 0.0)

@@ -191,6 +191,6 @@ class VerletList:
     def stats(self) -> dict:
         """Counters: ``steps`` (calls), ``builds``, ``fallbacks`` (to the cell list) and
         ``cell_list_steps`` (calls served by the cell list during fall-backs)."""
-        info = self._state[8]
+        info = self._state[9]
         return {"steps": int(info[I_STEPS]), "builds": int(info[I_BUILDS]),
                 "fallbacks": int(info[I_FALLBACKS]), "cell_list_steps": int(info[I_CELL_STEPS])}

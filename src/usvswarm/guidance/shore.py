@@ -80,11 +80,38 @@ def shore_kernel(positions, active, land_index, resolution_m, eta_m, shore_gain,
 
 
 @numba.njit(cache=True, inline="always")
+def _surely_beyond(x, y, land_index, resolution_m, rng):
+    """True if (x, y) is certainly at least ``rng`` from every land cell centre (one lookup).
+
+    The index is an exact Euclidean distance transform (``scipy.ndimage``), so the nearest
+    land centre of the point's own cell centre c is at the true distance d(c), and the
+    distance of the point is at least d(c) - |x - c| (it is 1-Lipschitz); a map without
+    land has -1 everywhere. Where this holds the 3 x 3 search would find d >= rng too, so
+    skipping it changes no result (a margin of 1e-9 relative covers rounding).
+    """
+    h = land_index.shape[1]
+    w = land_index.shape[2]
+    col = min(max(int(math.floor(x / resolution_m)), 0), w - 1)
+    row = min(max(h - 1 - int(math.floor(y / resolution_m)), 0), h - 1)
+    lr = land_index[0, row, col]
+    if lr < 0:
+        return True
+    lc = land_index[1, row, col]
+    cx = (col + 0.5) * resolution_m
+    cy = (h - row - 0.5) * resolution_m
+    dc = math.sqrt(((lc - col) * resolution_m) ** 2 + ((lr - row) * resolution_m) ** 2)
+    dx = math.sqrt((x - cx) * (x - cx) + (y - cy) * (y - cy))
+    return dc - dx >= rng * (1.0 + 1e-9) + 1e-9
+
+
+@numba.njit(cache=True, inline="always")
 def _shore_one(x, y, active, land_index, resolution_m, eta_m, shore_gain):
     """Shore term of one vehicle: (f_x, f_y, n_x, n_y, on); zeros when inactive or far."""
     if not active:
         return 0.0, 0.0, 0.0, 0.0, False
     rng = 5.0 * eta_m
+    if _surely_beyond(x, y, land_index, resolution_m, rng):
+        return 0.0, 0.0, 0.0, 0.0, False
     d, lx, ly = nearest_land_point(x, y, land_index, resolution_m)
     if d >= rng:
         return 0.0, 0.0, 0.0, 0.0, False

@@ -201,7 +201,7 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
 def neighbour_state_for(positions, swarm_params) -> tuple:
     """The neighbour state a caller that keeps one across steps (the engine) passes to
     :func:`guidance_step_neighbours`: an empty one unless the search resolves to the Verlet
-    list for these vehicles, else a fresh one with room for twice the candidates of a list
+    list for these vehicles, else a fresh one with room for 1.5 times the candidates of a list
     built at ``positions`` (it grows on demand). ``swarm_params``: a :class:`SwarmParams`."""
     p = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 2)
     prm = swarm_params.as_array()
@@ -209,5 +209,5 @@ def neighbour_state_for(positions, swarm_params) -> tuple:
     if n == 0 or resolve_method(n, prm, True) != NB_VERLET:
         return neighbour_state(0)
     built = verlet_build(p, np.ones(n, np.bool_), prm, neighbour_state(n))
-    need = int(built[3][int(built[8][I_NF])])
-    return neighbour_state(n, 2 * need + 16)
+    need = int(built[3][int(built[9][I_NF])])
+    return neighbour_state(n, need + need // 2 + 16)

@@ -8,13 +8,17 @@ positions into that order and sums the pair terms of :mod:`usvswarm.guidance.int
 over the listed candidates (branch-free, vectorised: about ``((R + skin)/R)^2``
 candidates per in-range pair instead of the cell list's 9/pi).
 
-**Rebuild rule.** A pair not listed was more than ``R + skin`` apart at the build; while
-no vehicle has moved more than ``skin/2`` since (measured on the positions the guidance
-is given, noise included), it is still more than ``R`` apart, so the listed candidates
-are all the neighbours and S_i equals the cell list's to rounding (1e-12). The list is
-rebuilt before a step when any vehicle's displacement since the last build exceeds
-``skin/2 (1 - 1e-6)`` (the factor covers rounding of the distances), when the set of
-active vehicles changed, when a position is non-finite, or when ``R`` or the skin changed.
+**Rebuild rule.** Let ``D_i`` be vehicle i's displacement since the last build
+(measured on the positions the guidance is given, noise included) and ``c`` the mean of
+the ``D_i``. A pair's distance has changed by at most ``|D_i - D_j| <= |D_i - c| +
+|D_j - c|`` (a common shift changes no distance), so while every ``|D_i - c| <= skin/2``
+a pair not listed (more than ``R + skin`` apart at the build) is still more than ``R``
+apart: the listed candidates are all the neighbours and S_i equals the cell list's to
+rounding (1e-12). A swarm moving together along its path (the common term u^g is the
+same for every vehicle) thus keeps its list for many steps. The list is rebuilt before a
+step when some ``|D_i - c|`` exceeds ``skin/2 (1 - 1e-6)`` (the factor covers rounding
+of the distances), when the set of active vehicles changed, when a position is
+non-finite, or when ``R`` or the skin changed.
 Each candidate list has the active neighbours first and the inactive ones (repulsion only)
 after, so the inner loops need no per-candidate cap.
 
@@ -32,8 +36,8 @@ every step; the engine keeps it across steps)::
     ref (N, 2) float64     positions at the last build
     act_ref (N,) bool      active flags at the last build
     perm (N,) int64        vehicle in slot k (slots = finite vehicles, bin order)
-    ptr (N + 1,) int64     candidates of slot k: nbr[ptr[k]:pmid[k]] active,
-    pmid (N,) int64                             nbr[pmid[k]:ptr[k + 1]] inactive
+    ptr (N + 1,) int64     slot k owns nbr[ptr[k]:ptr[k + 1]]; its candidates are
+    pmid, pend (N,) int64  nbr[ptr[k]:pmid[k]] (active) and nbr[pmid[k]:pend[k]] (inactive)
     nbr (C,) int32         candidate slots (capacity C, grown by 3/2 when short)
     xs, ys (N,) float64    current positions by slot (scratch)
     info (I_NINFO,) int64  counters, see the ``I_*`` indices
@@ -86,8 +90,8 @@ def neighbour_state(n: int, capacity: int = 0):
     info = np.zeros(I_NINFO, np.int64)
     info[I_BUILT_CAP] = -1
     return (np.zeros((n, 2)), np.zeros(n, np.bool_), np.zeros(n, np.int64),
-            np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(max(int(capacity), 0), np.int32),
-            np.zeros(n), np.zeros(n), info, np.zeros(2))
+            np.zeros(n + 1, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64),
+            np.zeros(max(int(capacity), 0), np.int32), np.zeros(n), np.zeros(n), info, np.zeros(2))
 
 
 @numba.njit(cache=True)
@@ -95,7 +99,8 @@ def _empty_state():
     info = np.zeros(I_NINFO, np.int64)
     info[I_BUILT_CAP] = -1
     return (np.zeros((0, 2)), np.zeros(0, np.bool_), np.zeros(0, np.int64), np.zeros(1, np.int64),
-            np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0), np.zeros(0), info, np.zeros(2))
+            np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0), np.zeros(0),
+            info, np.zeros(2))
 
 
 @numba.njit(cache=True)
@@ -103,28 +108,21 @@ def _fresh_state(n):
     info = np.zeros(I_NINFO, np.int64)
     info[I_BUILT_CAP] = -1
     return (np.zeros((n, 2)), np.zeros(n, np.bool_), np.zeros(n, np.int64), np.zeros(n + 1, np.int64),
-            np.zeros(n, np.int64), np.zeros(0, np.int32), np.zeros(n), np.zeros(n), info, np.zeros(2))
-
-
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _count_span(k, xi, yi, lo, hi, xs, ys, rc2):
-    """Number of slots m != k in [lo, hi) within rc of (xi, yi)."""
-    c = 0
-    for m in range(lo, hi):
-        dx = xi - xs[m]
-        dy = yi - ys[m]
-        c += (dx * dx + dy * dy <= rc2) & (m != k)
-    return c
+            np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(0, np.int32), np.zeros(n), np.zeros(n),
+            info, np.zeros(2))
 
 
 @numba.njit(cache=True)
 def _fill_span(k, xi, yi, lo, hi, xs, ys, act_s, want_active, rc2, nbr, p):
+    """Append to ``nbr[p:]`` the slots m != k of [lo, hi) within rc of (xi, yi) whose activity
+    is ``want_active``; returns the new end. Branch-free: slot m is always written at p and p
+    advances when it is kept (so nbr[p] may be written once past the kept entries)."""
     for m in range(lo, hi):
         dx = xi - xs[m]
         dy = yi - ys[m]
-        if dx * dx + dy * dy <= rc2 and m != k and act_s[m] == want_active:
-            nbr[p] = m
-            p += 1
+        keep = (dx * dx + dy * dy <= rc2) & (m != k) & (act_s[m] == want_active)
+        nbr[p] = m
+        p += keep
     return p
 
 
@@ -138,8 +136,14 @@ def _row_range(row, c0, c1, ncx, start, sorted_keys, dense):
 @numba.njit(cache=True, inline="always")
 def verlet_build(positions, active, swarm_params, nb):
     """(Re)build the list of ``nb`` on ``positions``; returns the state (a new tuple if the
-    candidate array had to grow)."""
-    ref, act_ref, perm, ptr, pmid, nbr, xs, ys, info, fpar = nb
+    candidate array had to grow).
+
+    One distance pass: slot k owns ``nbr[ptr[k]:ptr[k + 1]]``, as many entries as slots in
+    its 3 x 3 bins (known from the bin table), of which the first ``pend[k] - ptr[k]`` are
+    its candidates (active ones before ``pmid[k]``); the rest is slack for the branch-free
+    fill.
+    """
+    ref, act_ref, perm, ptr, pmid, pend, nbr, xs, ys, info, fpar = nb
     n = positions.shape[0]
     r = swarm_params[SW_VISIBILITY]
     skin = swarm_params[SW_SKIN]
@@ -148,24 +152,22 @@ def verlet_build(positions, active, swarm_params, nb):
     perm_s, xs_s, ys_s, cxs, cys, ncx, ncy, start, sorted_keys, dense = _build_cells(positions, rc)
     nf = perm_s.shape[0]
     act_s = np.empty(nf, np.bool_)
+    n_inactive = 0
     for k in range(nf):
         act_s[k] = active[perm_s[k]]
-    cnt = np.zeros(nf, np.int64)
-    for k in numba.prange(nf):
-        if not act_s[k]:
-            continue
-        cx = cxs[k]
-        cy = cys[k]
-        c0 = max(cx - 1, 0)
-        c1 = min(cx + 1, ncx - 1)
-        c = 0
-        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
-            lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
-            c += _count_span(k, xs_s[k], ys_s[k], lo, hi, xs_s, ys_s, rc2)
-        cnt[k] = c
+        n_inactive += not act_s[k]
     ptr[0] = 0
     for k in range(nf):
-        ptr[k + 1] = ptr[k] + cnt[k]
+        c = 0
+        if act_s[k]:
+            cx = cxs[k]
+            cy = cys[k]
+            c0 = max(cx - 1, 0)
+            c1 = min(cx + 1, ncx - 1)
+            for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
+                lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
+                c += hi - lo
+        ptr[k + 1] = ptr[k] + c
     total = ptr[nf]
     if total > nbr.shape[0]:
         nbr = np.empty(max(total + total // 2, 16), np.int32)
@@ -182,11 +184,13 @@ def verlet_build(positions, active, swarm_params, nb):
                 lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
                 p = _fill_span(k, xs_s[k], ys_s[k], lo, hi, xs_s, ys_s, act_s, True, rc2, nbr, p)
             pmid[k] = p
-            for row in range(r0, r1 + 1):
-                lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
-                p = _fill_span(k, xs_s[k], ys_s[k], lo, hi, xs_s, ys_s, act_s, False, rc2, nbr, p)
+            if n_inactive > 0:
+                for row in range(r0, r1 + 1):
+                    lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
+                    p = _fill_span(k, xs_s[k], ys_s[k], lo, hi, xs_s, ys_s, act_s, False, rc2, nbr, p)
         else:
             pmid[k] = p
+        pend[k] = p
     for k in range(nf):
         perm[k] = perm_s[k]
     for i in range(n):
@@ -198,19 +202,27 @@ def verlet_build(positions, active, swarm_params, nb):
     info[I_BUILDS] += 1
     fpar[0] = r
     fpar[1] = skin
-    return ref, act_ref, perm, ptr, pmid, nbr, xs, ys, info, fpar
+    return ref, act_ref, perm, ptr, pmid, pend, nbr, xs, ys, info, fpar
 
 
 @numba.njit(cache=True, inline="always")
 def verlet_is_valid(positions, active, swarm_params, nb):
     """True if the list of ``nb`` still holds every neighbour of ``positions`` (rebuild rule)."""
-    ref, act_ref, perm, ptr, pmid, nbr, xs, ys, info, fpar = nb
+    ref, act_ref, perm, ptr, pmid, pend, nbr, xs, ys, info, fpar = nb
     n = positions.shape[0]
     r = swarm_params[SW_VISIBILITY]
     skin = swarm_params[SW_SKIN]
     if (info[I_BUILT_CAP] != nbr.shape[0] or ref.shape[0] != n or fpar[0] != r
             or fpar[1] != skin):
         return False
+    # common shift c: the mean displacement (serial sum: the same in every thread count)
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        mx += positions[i, 0] - ref[i, 0]
+        my += positions[i, 1] - ref[i, 1]
+    mx /= max(n, 1)
+    my /= max(n, 1)
     thr = 0.5 * skin * (1.0 - REBUILD_MARGIN)
     thr2 = thr * thr
     nblk = (n + _BLOCK - 1) // _BLOCK
@@ -218,8 +230,8 @@ def verlet_is_valid(positions, active, swarm_params, nb):
     for b in numba.prange(nblk):
         f = False
         for i in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
-            dx = positions[i, 0] - ref[i, 0]
-            dy = positions[i, 1] - ref[i, 1]
+            dx = positions[i, 0] - ref[i, 0] - mx
+            dy = positions[i, 1] - ref[i, 1] - my
             f |= not (dx * dx + dy * dy <= thr2)  # NaN: moved
             f |= active[i] != act_ref[i]
         moved[b] = f
@@ -270,7 +282,7 @@ def _list_coincident(i, xi, yi, lo, hi, nbr, xs, ys, perm, cap, alpha, beta, two
 @numba.njit(cache=True, inline="always")
 def verlet_sum(positions, active, swarm_params, out, nb):
     """S_i of Eqs. (13), (14), (17) into ``out`` (N, 2) over the list of ``nb`` (must be valid)."""
-    ref, act_ref, perm, ptr, pmid, nbr, xs, ys, info, fpar = nb
+    ref, act_ref, perm, ptr, pmid, pend, nbr, xs, ys, info, fpar = nb
     n = positions.shape[0]
     nf = info[I_NF]
     alpha = swarm_params[SW_ALPHA]
@@ -294,7 +306,7 @@ def verlet_sum(positions, active, swarm_params, out, nb):
             yi = ys[k]
             lo = ptr[k]
             mid = pmid[k]
-            hi = ptr[k + 1]
+            hi = pend[k]
             sx, sy, nc = _list_span(xi, yi, lo, mid, nbr, xs, ys, np.inf, alpha, beta, two_eta, r2,
                                     eps, eps2)
             if mid < hi:
@@ -320,7 +332,7 @@ def verlet_sum(positions, active, swarm_params, out, nb):
 def interaction_sum_verlet(positions, active, swarm_params, out, nb):
     """S_i into ``out`` with the Verlet list of ``nb``: check, rebuild or fall back; returns
     the state (see the module docstring for the rules)."""
-    info = nb[8]
+    info = nb[9]
     info[I_STEPS] += 1
     if info[I_COOL] > 0:  # fall-back period: the cell list
         info[I_COOL] -= 1
