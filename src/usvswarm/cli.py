@@ -294,7 +294,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from usvswarm.viz.replay import write_replay
+    from usvswarm.outputs import write_replay
 
     page = write_replay(Path(args.run_dir))
     print(f"replay: {page} ({os.path.getsize(page) / 1e6:.1f} MB); open it in a browser")

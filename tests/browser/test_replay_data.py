@@ -15,17 +15,12 @@ from hypothesis import strategies as st
 
 from usvswarm.errors import ExportError
 from usvswarm.maps.grid import GridMap
-from usvswarm.viz.replay import (
-    MAX_VEHICLE_SAMPLES,
-    load_run,
-    write_replay,
-)
-from usvswarm.viz.replay_series import (
-    envelope_min,
-    frame_indices,
-    min_separation_series,
-    shore_distance_series,
-)
+from usvswarm.metrics.series import min_separation_per_instant as min_separation_series
+from usvswarm.metrics.series import min_shore_distance_per_instant as shore_distance_series
+from usvswarm.outputs import write_replay
+from usvswarm.viz.replay import MAX_VEHICLE_SAMPLES
+from usvswarm.viz.replay_run import load_run
+from usvswarm.viz.replay_series import envelope_min, frame_indices
 
 
 def page_data(path) -> dict:

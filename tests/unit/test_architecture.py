@@ -55,10 +55,13 @@ ALLOWED: dict[str, set[str]] = {
                          "sim", "metrics", "scenario", "export", "traffic"},
     "pipeline": FOUNDATION | {"fileio", "config", "params", "data", "maps", "planning",
                               "environment", "vehicles", "sensing", "traffic", "guidance",
-                              "sim", "metrics", "scenario", "export", "viz"},
+                              "sim", "metrics", "scenario", "export", "viz", "outputs"},
     "sweep": FOUNDATION | {"fileio", "config", "params", "data", "maps", "planning",
                            "environment", "vehicles", "sensing", "traffic", "guidance", "sim",
                            "metrics", "scenario", "export", "viz", "pipeline"},
+    # the outputs of a run folder (figures, report, replay, exports), called by pipeline
+    "outputs": FOUNDATION | {"fileio", "config", "params", "maps", "planning", "environment",
+                             "sim", "metrics", "scenario", "export", "viz", "traffic"},
     # the Imazu benchmark composes runs like a small sweep
     "imazu": FOUNDATION | {"fileio", "config", "params", "data", "maps", "planning",
                            "environment", "vehicles", "sensing", "traffic", "guidance", "sim",
@@ -66,7 +69,7 @@ ALLOWED: dict[str, set[str]] = {
     "cli": FOUNDATION | {"fileio", "config", "params", "data", "maps", "planning",
                          "environment", "vehicles", "sensing", "traffic", "guidance", "sim",
                          "metrics", "scenario", "export", "viz", "pipeline", "sweep",
-                         "imazu", "__root__"},
+                         "imazu", "outputs", "__root__"},
     # ``usvswarm/__init__.py``: the public API, resolved lazily by importlib (no statements)
     "__root__": set(),
 }
@@ -75,6 +78,7 @@ ALLOWED: dict[str, set[str]] = {
 LAZY_ONLY: set[tuple[str, str]] = {
     ("pipeline", "viz"), ("pipeline", "export"), ("sweep", "viz"), ("sweep", "export"),
     ("imazu", "viz"), ("imazu", "pipeline"), ("cli", "imazu"),
+    ("outputs", "viz"), ("outputs", "export"), ("pipeline", "outputs"), ("cli", "outputs"),
     ("cli", "viz"), ("cli", "export"), ("cli", "sweep"), ("cli", "pipeline"),
     ("cli", "sim"), ("cli", "maps"), ("cli", "planning"),
     # SimResult.plot() hands off to viz (STYLE rule 6: results have a .plot() delegating)

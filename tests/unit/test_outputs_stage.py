@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from usvswarm import pipeline
+from usvswarm import outputs, pipeline
 from usvswarm.errors import ExportError
 from usvswarm.scenario import load_scenario
 
@@ -29,7 +29,7 @@ def test_forked_and_single_process_outputs_are_the_same(short_run, tmp_path, mon
     sc, plan = short_run
     outs = {}
     for forked in (False, True):
-        monkeypatch.setattr(pipeline, "_second_process_pays", lambda f=forked: f)
+        monkeypatch.setattr(outputs, "_second_process_pays", lambda f=forked: f)
         outs[forked] = pipeline.run_scenario(sc, tmp_path / str(forked), plan=plan)
     one, two = tmp_path / "False", tmp_path / "True"
     assert _files(one) == _files(two)
@@ -58,6 +58,6 @@ def test_a_failure_in_the_forked_helper_is_the_runs_failure(short_run, tmp_path,
         raise ExportError(f"{run_dir}: broken on purpose")
 
     monkeypatch.setattr(export, "export_run", broken)  # the fork inherits the patch
-    monkeypatch.setattr(pipeline, "_second_process_pays", lambda: True)
+    monkeypatch.setattr(outputs, "_second_process_pays", lambda: True)
     with pytest.raises(ExportError, match="broken on purpose"):
         pipeline.run_scenario(sc, tmp_path / "run", plan=plan)

@@ -135,8 +135,8 @@ def test_traffic_section_defaults_cite_sbmpc_grid():
 
 
 def test_imazu_ships_back_traced_to_one_cpa_and_cases_parsed():
-    from usvswarm.pipeline import resolve_map
     from usvswarm.imazu import IMAZU_CASES, TCPA_S, case_scenario, parse_cases
+    from usvswarm.pipeline import resolve_map
     from usvswarm.traffic.ships import resolve_ship
 
     assert len(IMAZU_CASES) == 22 and parse_cases("1-3,7") == [1, 2, 3, 7]

@@ -144,3 +144,45 @@ def shore_distance_series(result, grid, max_samples: int | None = None) -> Shore
         min_m=_nan_reduce(np.nanmin, d, 1),
         median_m=_nan_reduce(np.nanmedian, d, 1),
     )
+
+
+# --- per-instant minima over raw position arrays (the replay page's strip) ---
+def min_shore_distance_per_instant(positions: np.ndarray, grid) -> np.ndarray:
+    """(T,) minimum over vehicles of the distance (m) to the nearest land cell centre.
+
+    ``positions`` (T, N, 2) map metres. One vectorised ``grid.clearance_at_xy`` call over all
+    samples; every vehicle counts (a lost one drifting ashore still grounds), as in
+    ``metrics.json``. ``inf`` where the map has no land, NaN where no position is finite.
+    """
+    pos = np.asarray(positions, float)
+    T, N = pos.shape[:2]
+    if T == 0 or N == 0:
+        return np.full(T, np.nan)
+    flat = pos.reshape(-1, 2)
+    ok = np.isfinite(flat).all(axis=1)
+    d = np.full(flat.shape[0], np.nan)
+    if ok.any():
+        d[ok] = np.asarray(grid.clearance_at_xy(flat[ok, 0], flat[ok, 1]), float)
+    d = d.reshape(T, N)
+    out = np.full(T, np.nan)
+    has = np.isfinite(d).any(axis=1) | np.isinf(d).any(axis=1)
+    out[has] = np.nanmin(np.where(np.isnan(d[has]), np.inf, d[has]), axis=1)
+    return out
+
+
+def min_separation_per_instant(positions: np.ndarray) -> np.ndarray:
+    """(T,) minimum pairwise distance (m) per instant, NaN where fewer than two vehicles.
+
+    The minimum over vehicles of the nearest-neighbour distance (lost vehicles count, as in
+    ``metrics.json``); rows with a non-finite position are NaN.
+    """
+    pos = np.asarray(positions, float)
+    T = pos.shape[0]
+    out = np.full(T, np.nan)
+    if pos.ndim != 3 or pos.shape[1] < 2 or T == 0:
+        return out
+    ok = np.isfinite(pos).all(axis=(1, 2))
+    if ok.any():
+        nn = nearest_neighbour_distances(pos[ok])
+        out[ok] = _nan_reduce(np.nanmin, np.where(np.isfinite(nn), nn, np.nan), 1)
+    return out

@@ -34,7 +34,6 @@ from usvswarm.params.sensing import (
     BR_COLLISION,
     BR_DV,
     BR_GAIN,
-    BR_ITER,
     BR_LAG,
     BR_RANGE,
     BR_SIGMA,

@@ -32,7 +32,6 @@ from usvswarm.params.sensing import (
     SN_DEAD_RECKONING,
     SN_LATENCY,
     SN_LOSS,
-    SN_PERIOD,
     SN_RADIO_RANGE,
     SN_REL_BEARING_SIGMA,
     SN_REL_ON,

@@ -2,14 +2,23 @@
 
 Each step, for the whole swarm at once (arrays, numba):
 
-1. measured positions (true + optional GPS noise) and ground velocities;
-2. :func:`usvswarm.guidance.guidance_step`: barycentre virtual-target guidance (Eqs. 8-12),
-   saturated aggregation and collision avoidance (Eqs. 13-17), shoreline repulsion, giving a
-   speed and heading reference per vehicle;
-3. the VT arc length is integrated, ``s += s_dot dt`` (clamped to [0, L]);
-4. :func:`usvswarm.vehicles.vehicle_step`: each vehicle's controllers and dynamics track the
+1. measured positions (true + optional GNSS error) and ground velocities;
+2. with imperfect sensing (:mod:`usvswarm.sensing`): broadcasts, the state each vehicle
+   last heard from each neighbour (dead-reckoned, its age known) or its relative sensor,
+   and the aggregation sums over those perceived neighbours;
+3. :func:`usvswarm.guidance.step.guidance_step_neighbours`: barycentre virtual-target
+   guidance (Eqs. 8-12; with ships, the COLREGs course and speed of the swarm), saturated
+   aggregation and collision avoidance (Eqs. 13-17), shoreline repulsion, giving a speed
+   and heading reference per vehicle; with reference shaping on, on positions predicted
+   one vehicle lag ahead;
+4. the last-resort ship-domain repulsion (:mod:`usvswarm.traffic.domain`), the barrier
+   filter (``safety = "barrier"``, :mod:`usvswarm.sensing.barrier`) and reference shaping
+   (:mod:`usvswarm.vehicles.reference`);
+5. the VT arc length is integrated, ``s += s_dot dt`` (clamped to [0, L]);
+6. :func:`usvswarm.vehicles.vehicle_step`: each vehicle's controllers and dynamics track the
    references under the sea current (Eq. 2).
 
+COLREGs decisions are taken between chunks of steps (:mod:`usvswarm.sim.traffic_hooks`).
 The run stops when the barycentre reaches the path's end (capture radius) or at ``t_max``.
 Records are kept every ``record_dt_s`` in arrays that start at one chunk of steps and double
 when full, so memory follows the simulated time, not ``t_max_s``; the working set is checked
@@ -37,25 +46,29 @@ from usvswarm.guidance.swarm import SwarmParams, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.memory import check_fits
 from usvswarm.params.guidance import SW_SPEED_MAX, SW_SPEED_MIN, VT_COMPENSATE, VT_NPARAMS, VT_SPEED
-from usvswarm.params.reference import RF_LEAD, RF_NPARAMS, RF_ON, RF_PREDICT, ReferenceParams
-from usvswarm.params.sensing import BR_RANGE, BarrierParams, SensingParams, pair_sigma_m
+from usvswarm.params.reference import RF_LEAD, RF_ON, RF_PREDICT, ReferenceParams
+from usvswarm.params.sensing import BarrierParams, SensingParams
 from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
 from usvswarm.params.vehicles import VehicleModel
 from usvswarm.sensing.stage import (
     F_BARRIER,
-    F_COMM,
-    F_NFLAGS,
     F_PERCEIVE,
     barrier_stage,
     candidate_list,
     perceive_stage,
-    workspace,
 )
 from usvswarm.sim.result import SimResult
+from usvswarm.sim.setup import copy_sens as _copy_sens
+from usvswarm.sim.setup import gps_noise, initial_formation
+from usvswarm.sim.setup import grow_records as _grow_records
+from usvswarm.sim.setup import new_records as _new_records
+from usvswarm.sim.setup import record_bytes as _record_bytes
+from usvswarm.sim.setup import sensing_tuple as _sensing_tuple
+from usvswarm.sim.setup import traffic_hook as _traffic_hook
 from usvswarm.traffic.domain import ship_repulsion_kernel
 from usvswarm.vehicles import initial_state, params_array
 from usvswarm.vehicles.base import as_vehicle_model, ground_velocity_one, vehicle_step
-from usvswarm.vehicles.reference import reference_state, shape_references
+from usvswarm.vehicles.reference import shape_references
 
 __all__ = ["SimConfig", "Formation", "simulate", "initial_formation", "gps_noise",
            "THREADED_MIN_N"]
@@ -68,63 +81,6 @@ STATUS_NONFINITE = 2
 THREADED_MIN_N = 256
 
 
-def gps_noise(rng: np.random.Generator, n_steps: int, n: int, sigma_m: float, tau_s: float,
-              dt_s: float, previous: np.ndarray | None = None) -> np.ndarray:
-    """(n_steps, n, 2) position errors, m: white, or Gauss-Markov continuing ``previous``.
-
-    Gauss-Markov: e[k] = a e[k-1] + sqrt(1 - a^2) sigma w[k], a = exp(-dt/tau), stationary with
-    standard deviation sigma (the first sample is drawn from the stationary law).
-    """
-    w = rng.normal(0.0, sigma_m, (n_steps, n, 2))
-    if tau_s <= 0:
-        return w
-    from scipy.signal import lfilter
-
-    a = math.exp(-dt_s / tau_s)
-    if previous is None:
-        previous = rng.normal(0.0, sigma_m, (n, 2)) / a  # so that e[0] is stationary
-    zi = (a * previous)[None]
-    e, _ = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], w, axis=0, zi=zi)
-    return e
-
-
-def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offset_m=(0.0, 0.0),
-                      jitter_m: float = 0.0, rng: np.random.Generator | None = None):
-    """Initial positions (N, 2) and headings (N,) around the path start.
-
-    ``formation``: a :class:`usvswarm.params.sim.Formation` (its TOML value, e.g.
-    ``"line-abreast"``, is converted once here); line-abreast is the paper's "parallel"
-    start: side by side across the initial tangent, centred on the start (+ ``offset_m`` =
-    (along, across) in m).
-    """
-    try:
-        kind = Formation(formation)
-    except ValueError:
-        names = ", ".join(f.value for f in Formation)
-        raise SimulationError(f"unknown formation {formation!r} (choose from {names})") from None
-    p0 = np.asarray(path.position(0.0), float).reshape(2)
-    psi0 = float(path.tangent_angle(0.0))
-    t = np.array([math.cos(psi0), math.sin(psi0)])
-    nrm = np.array([-t[1], t[0]])
-    centre = p0 + offset_m[0] * t + offset_m[1] * nrm
-    k = np.arange(n) - (n - 1) / 2.0
-    if kind is Formation.LINE_ABREAST:
-        along, across = np.zeros(n), -k * spacing_m
-    elif kind is Formation.COLUMN:
-        along, across = -k * spacing_m, np.zeros(n)
-    else:  # Formation.GRID
-        side = int(math.ceil(math.sqrt(n)))
-        i = np.arange(n)
-        along = -(i // side - (math.ceil(n / side) - 1) / 2.0) * spacing_m
-        across = -(i % side - (side - 1) / 2.0) * spacing_m
-    pos = centre + along[:, None] * t + across[:, None] * nrm
-    if jitter_m > 0:
-        if rng is None:
-            raise SimulationError("jitter_m > 0 needs an rng")
-        pos = pos + rng.normal(0.0, jitter_m, pos.shape)
-    return pos, np.full(n, psi0)
-
-
 @numba.njit(cache=True, inline="always")
 def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
                   land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
@@ -135,7 +91,7 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     sums over vehicles (barycentre) stay serial, so both entry points give identical numbers.
     ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle],
     ``nb`` the guidance's neighbour (Verlet-list) state, kept across steps; ``sens`` the
-    sensing, safety-filter and reference-shaping arrays (:func:`_sensing_tuple`); ``traf`` =
+    sensing, safety-filter and reference-shaping arrays (:func:`usvswarm.sim.setup.sensing_tuple`); ``traf`` =
     (ships (n_steps, S, 4) ship states per step, ship_dom (S, 4) their domains, gain (1,))
     for the last-resort domain repulsion (S = 0: no ships, nothing changes).
 
@@ -300,37 +256,6 @@ def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, pa
                          record_every, rec, status, nb, sens, traf)
 
 
-def _record_bytes(n: int) -> int:
-    """Bytes of one record instant for ``n`` vehicles (see :func:`_new_records`)."""
-    return n * (8 * 8 + 2) + 6 * 8
-
-
-def _new_records(n_rec: int, n: int) -> tuple:
-    """The record arrays of :func:`_advance_body` for ``n_rec`` instants of ``n`` vehicles:
-    t, positions, headings, speeds, ground velocities, speed/heading refs, barycentre, VT arc
-    length, along/cross-track, active and shore masks, and the count ``r_k`` of filled rows."""
-    return (np.zeros(n_rec), np.zeros((n_rec, n, 2)), np.zeros((n_rec, n)),
-            np.zeros((n_rec, n)), np.zeros((n_rec, n, 2)), np.zeros((n_rec, n)),
-            np.zeros((n_rec, n)), np.zeros((n_rec, 2)), np.zeros(n_rec), np.zeros(n_rec),
-            np.zeros(n_rec), np.zeros((n_rec, n), np.bool_), np.zeros((n_rec, n), np.bool_),
-            np.zeros(1, np.int64))
-
-
-def _grow_records(rec: tuple, n_rec: int, t_s: float) -> tuple:
-    """``rec`` copied into arrays of ``n_rec`` instants (the filled rows kept)."""
-    n = rec[1].shape[1]
-    need = n_rec * _record_bytes(n)
-    check_fits(need, f"recording {n} vehicles beyond t = {t_s:.0f} s ({n_rec} instants)",
-               SimulationError,
-               "lower sim.t_max_s or raise sim.record_dt_s")
-    new = _new_records(n_rec, n)
-    filled = int(rec[-1][0])
-    for old, arr in zip(rec[:-1], new[:-1], strict=True):
-        arr[:filled] = old[:filled]
-    new[-1][0] = filled
-    return new
-
-
 def _kernel_for(n: int, threads: int):
     """The step kernel for ``n`` vehicles and its thread count: serial, or threaded from
     ``THREADED_MIN_N`` vehicles on with ``threads`` threads (0 = numba's current setting,
@@ -342,52 +267,6 @@ def _kernel_for(n: int, threads: int):
     if use <= 1 or n < THREADED_MIN_N:
         return _advance, current
     return _advance_threaded, use
-
-
-def _sensing_tuple(sensing, barrier, reference, swarm, model, vehicle_params, pos, state, seed):
-    """The ``sens`` tuple of the kernel: (flags, sensing, barrier and reference arrays, seed,
-    candidate radius, work space, reference-shaping state)."""
-    from usvswarm.sensing.comm import comm_state
-    from usvswarm.vehicles import default_params
-
-    n = pos.shape[0]
-    flags = np.zeros(F_NFLAGS, np.bool_)
-    flags[F_PERCEIVE] = not sensing.ideal_comm or sensing.relative
-    flags[F_BARRIER] = barrier is not None
-    flags[F_COMM] = not sensing.ideal_comm
-    sigma = pair_sigma_m(sensing)
-    br = (barrier or BarrierParams()).as_array(sigma)
-    radius = 0.0
-    if flags[F_PERCEIVE]:
-        radius = swarm.visibility_m
-    if flags[F_BARRIER]:
-        radius = max(radius, barrier.range_m)
-        br[BR_RANGE] = barrier.range_m + barrier.confidence_z * sigma
-    radius += 3.0 * sigma  # perceived neighbours may be this much nearer than true ones
-    comm = None
-    if flags[F_COMM]:
-        comm = comm_state(n, 1.0 / sensing.broadcast_hz, seed, pos, np.zeros((n, 2)),
-                          np.ones(n, np.bool_))
-    ws = workspace(n, comm)
-    params = vehicle_params if vehicle_params is not None else default_params(model)
-    if reference is not None:
-        # the heading autopilot's feedforward lead: 1 / k_p (Otter PI) or the lag (kinematic)
-        kp = getattr(params, "heading_kp_1ps", None)
-        lead = 1.0 / kp if kp else float(getattr(params, "tau_heading_s", 0.0))
-        rf = reference.as_array(float(params.max_yaw_rate_radps), lead)
-    else:
-        rf = np.zeros(RF_NPARAMS)
-    # the shaped speed starts inside the reference bounds, so it stays there while the
-    # guidance's references do (it moves towards them monotonically)
-    ref_state = reference_state(state[:, 2], np.clip(state[:, 3], swarm.speed_min_mps,
-                                                      swarm.speed_max_mps))
-    return (flags, sensing.as_array(), br, rf, np.array([seed], np.int64),
-            np.array([radius]), ws, ref_state)
-
-
-def _copy_sens(sens):
-    flags, sn, br, rf, seed, radius, ws, ref_state = sens
-    return (flags, sn, br, rf, seed, radius, tuple(a.copy() for a in ws), ref_state.copy())
 
 
 def simulate(
@@ -545,13 +424,3 @@ def simulate(
         dt_s=dt,
         extras=extras,
     )
-
-
-def _traffic_hook(traffic, params, table, grid, vt, dt):
-    """The run's :class:`usvswarm.sim.traffic_hooks.TrafficHook` (None without ships)."""
-    if traffic is None or len(traffic) == 0:
-        return None
-    from usvswarm.params.traffic import TrafficSection
-    from usvswarm.sim.traffic_hooks import TrafficHook
-
-    return TrafficHook(traffic, params or TrafficSection(), table, grid, vt.as_array(), dt)

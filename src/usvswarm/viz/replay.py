@@ -1,6 +1,6 @@
 """``replay.html``: an interactive, self-contained replay of one run folder in the browser.
 
-:func:`write_replay` reads what a run folder holds (``trajectories.csv``, ``path.csv``,
+:func:`usvswarm.outputs.write_replay` reads what a run folder holds (``trajectories.csv``, ``path.csv``,
 ``plan.json``, ``map.npy``, ``scenario.toml``, ``metrics.json`` and, from the traffic
 layer, ``ships.csv``; see docs/INTERFACES.md "run folder") and writes one HTML file that
 works from disk with no network: the map is an embedded PNG, the JavaScript and CSS are
@@ -30,13 +30,8 @@ import numpy as np
 
 from usvswarm.errors import ExportError
 from usvswarm.fileio import write_text
-from usvswarm.viz.replay_run import RunRecord, load_run
-from usvswarm.viz.replay_series import (
-    envelope_min,
-    frame_indices,
-    min_separation_series,
-    shore_distance_series,
-)
+from usvswarm.viz.replay_run import RunRecord
+from usvswarm.viz.replay_series import envelope_min, frame_indices
 
 #: Instants kept at most (a slider cannot address more) and instants x vehicles at most
 #: (about 11 bytes each, 15 after base64: at most ~24 MB, under the 30 MB page budget).
@@ -104,11 +99,14 @@ def _positive_or(v, default: float) -> float:
 
 
 def replay_data(run: RunRecord, vt_s: np.ndarray | None = None, *,
-                max_frames: int = MAX_FRAMES,
+                strip: tuple | None = None, max_frames: int = MAX_FRAMES,
                 max_vehicle_samples: int = MAX_VEHICLE_SAMPLES) -> dict:
     """The page's data: JSON-ready dict of scalars and base64 typed arrays.
 
     ``vt_s`` (T,) virtual-target arc length per recorded instant (m), when known.
+    ``strip``: (min separation (T,), min shore distance (T,) or None) per recorded instant,
+    from :mod:`usvswarm.metrics` (``min_separation_per_instant``,
+    ``min_shore_distance_per_instant``); None: the page has no strip series.
     Vehicles' headings are packed as Uint16 (2 pi / 65536 rad steps), speed magnitudes as
     Uint8 (``speed_scale`` m/s steps, 255 = unknown), ``active`` one bit per sample.
     """
@@ -193,7 +191,7 @@ def replay_data(run: RunRecord, vt_s: np.ndarray | None = None, *,
         data["bounds"] = data["map"]["extent"]
     else:
         data["bounds"] = [0.0, 1.0, 0.0, 1.0]
-    data["strip"] = _strip(run, grid)
+    data["strip"] = _strip(run, strip)
     data["ships"], ship_blobs = _ships(run, t)
     data.update(ship_blobs)
     dt_rec = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
@@ -230,12 +228,12 @@ def _nice_speed(x: float) -> float:
     return 1000.0
 
 
-def _strip(run: RunRecord, grid) -> dict:
-    sep = min_separation_series(run.positions)
+def _strip(run: RunRecord, series) -> dict:
+    """The strip's series reduced to screen columns, keeping every minimum."""
+    sep, shore = series if series is not None else (np.full(len(run.t), np.nan), None)
     ts, sep_b = envelope_min(run.t, sep, STRIP_POINTS)
     strip = {"t": _f32(ts), "min_sep": _f32(sep_b), "shore": None, "shore_t": None}
-    if grid is not None and grid.land.any():
-        shore = shore_distance_series(run.positions, grid)
+    if shore is not None:
         tsh, sh_b = envelope_min(run.t, shore, STRIP_POINTS)
         strip["shore_t"] = _f32(tsh)
         strip["shore"] = _f32(sh_b)
@@ -326,16 +324,17 @@ def _clean_nan(obj):
     return obj
 
 
-def write_replay(run_dir, vt_s: np.ndarray | None = None) -> Path:
-    """Write (or rewrite) ``run_dir/replay.html`` from the run folder, atomically.
+def write_replay_page(run: RunRecord, run_dir, vt_s: np.ndarray | None = None,
+                      strip: tuple | None = None) -> Path:
+    """Write (or rewrite) ``run_dir/replay.html`` for a loaded run folder, atomically.
 
     ``vt_s`` (T,) the virtual target's arc length per recorded instant (the pipeline passes
     ``SimResult.vt_s``); when None, the one kept in an existing page of the same run is
-    reused, else the page shows no virtual target.
+    reused, else the page shows no virtual target. ``strip``: see :func:`replay_data`.
+    The composed entry point is :func:`usvswarm.outputs.write_replay`.
     """
-    run = load_run(run_dir)
     page = Path(run_dir) / "replay.html"
     if vt_s is None:
         vt_s = _previous_vt(run, page)
-    data = _clean_nan(replay_data(run, vt_s))
+    data = _clean_nan(replay_data(run, vt_s, strip=strip))
     return write_text(page, render_replay(data))

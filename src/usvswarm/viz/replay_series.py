@@ -1,59 +1,17 @@
 """Time series and decimation for the interactive replay (pure numpy, no I/O).
 
-The replay's strip plots, per recorded instant, the minimum pairwise separation (from
-:func:`usvswarm.metrics.pair_distance_stats`, the numbers behind ``metrics.json``) and the
-minimum distance of any vehicle to land (the map's clearance, ``GridMap.clearance_at_xy``,
-as ``metrics.json``'s ``min_shore_distance_m``). The page holds fewer instants than a run
-records when the screen cannot show more: :func:`frame_indices` picks them and
+The replay's strip plots, per recorded instant, the minimum pairwise separation and the
+minimum distance of any vehicle to land, computed by :mod:`usvswarm.metrics`
+(``min_separation_per_instant``, ``min_shore_distance_per_instant``) and handed in by the
+caller (:func:`usvswarm.outputs.write_replay`): viz draws, metrics derives. The page
+holds fewer instants than a run records when the screen cannot show more:
+:func:`frame_indices` picks them and
 :func:`envelope_min` reduces a series to screen columns without losing its minima.
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-
-def shore_distance_series(positions: np.ndarray, grid) -> np.ndarray:
-    """(T,) minimum over vehicles of the distance (m) to the nearest land cell centre.
-
-    ``positions`` (T, N, 2) map metres. One vectorised ``grid.clearance_at_xy`` call over all
-    samples; every vehicle counts (a lost one drifting ashore still grounds), as in
-    ``metrics.json``. ``inf`` where the map has no land, NaN where no position is finite.
-    """
-    pos = np.asarray(positions, float)
-    T, N = pos.shape[:2]
-    if T == 0 or N == 0:
-        return np.full(T, np.nan)
-    flat = pos.reshape(-1, 2)
-    ok = np.isfinite(flat).all(axis=1)
-    d = np.full(flat.shape[0], np.nan)
-    if ok.any():
-        d[ok] = np.asarray(grid.clearance_at_xy(flat[ok, 0], flat[ok, 1]), float)
-    d = d.reshape(T, N)
-    out = np.full(T, np.nan)
-    has = np.isfinite(d).any(axis=1) | np.isinf(d).any(axis=1)
-    out[has] = np.nanmin(np.where(np.isnan(d[has]), np.inf, d[has]), axis=1)
-    return out
-
-
-def min_separation_series(positions: np.ndarray) -> np.ndarray:
-    """(T,) minimum pairwise distance (m) per instant, NaN where fewer than two vehicles.
-
-    Delegates to :func:`usvswarm.metrics.pair_distance_stats` (lost vehicles count, as in
-    ``metrics.json``); rows with a non-finite position are NaN.
-    """
-    from usvswarm.metrics import pair_distance_stats
-
-    pos = np.asarray(positions, float)
-    T = pos.shape[0]
-    out = np.full(T, np.nan)
-    if pos.shape[1] < 2 or T == 0:
-        return out
-    ok = np.isfinite(pos).all(axis=(1, 2))
-    if ok.any():
-        m, _ = pair_distance_stats(pos[ok])
-        out[ok] = np.where(np.isfinite(m), m, np.nan)
-    return out
 
 
 def frame_indices(n_samples: int, n_vehicles: int, *, max_frames: int,

@@ -73,15 +73,15 @@ border:1px solid #bcd;padding:.5em .8em;border-radius:4px}
 
 
 def usvswarm_version() -> str:
-    """Installed usvswarm version ("unknown" when not installed)."""
-    try:
-        from importlib.metadata import PackageNotFoundError, version
-    except ImportError:  # pragma: no cover
-        return "unknown"
+    """The installed usvswarm version, else the source tree's ``usvswarm.__version__``."""
+    from importlib.metadata import PackageNotFoundError, version
+
     try:
         return version("usvswarm")
     except PackageNotFoundError:
-        return "unknown"
+        from usvswarm import __version__
+
+        return __version__
 
 
 def unit_for(key: str) -> str:
