@@ -1,6 +1,11 @@
 """Command line: thin commands over :mod:`usvswarm.pipeline` (nothing imports this module).
 
 Every user error exits with code 2 and one line on stderr naming what and where.
+
+Longer than ~400 lines on purpose: it is the whole user-facing surface (ten subcommands,
+their argument checks and one-line errors) in one place, each command a few lines over
+the library; heavy packages are imported inside the commands, so ``usvswarm --help``
+loads no kernel.
 """
 
 from __future__ import annotations

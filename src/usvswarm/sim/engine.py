@@ -19,6 +19,9 @@ Each step, for the whole swarm at once (arrays, numba):
    references under the sea current (Eq. 2).
 
 COLREGs decisions are taken between chunks of steps (:mod:`usvswarm.sim.traffic_hooks`).
+The module is a little over 400 lines because the step is one numba kernel body (so the
+threaded and serial entry points stay bit-identical); what is set up before the first step
+lives in :mod:`usvswarm.sim.setup`.
 The run stops when the barycentre reaches the path's end (capture radius) or at ``t_max``.
 Records are kept every ``record_dt_s`` in arrays that start at one chunk of steps and double
 when full, so memory follows the simulated time, not ``t_max_s``; the working set is checked
