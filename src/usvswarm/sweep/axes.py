@@ -7,10 +7,15 @@ one value, the check each value must pass, and the scenario field it sets
 
     Axis("packet_loss", float, UNIT, "sensing.packet_loss"),
 
-Enum-valued fields (``vehicle.model``, a future ``swarm.safety``) take the enum as the axis
+Enum-valued fields (``vehicle.model``, ``swarm.safety``) take the enum as the axis
 type: the sweep file gives the lower-case member name (as in a scenario file), the run rows
 hold that name, and the value is converted by name to the scenario field's own enum.
+Boolean axes (``relative``, ``dead_reckoning``, ``reference``) take TOML ``true``/``false``.
 The order of :data:`AXES` is the order of the run product (the last axis varies fastest).
+
+``gps_noise_m`` / ``gps_noise_tau_s`` set the older ``sim.gps_noise_*`` fields and
+``gnss_noise_m`` / ``gnss_tau_s`` the ``[sensing]`` ones (the same model, see
+:attr:`usvswarm.scenario.Scenario.gnss`); a scenario may give the error in one place only.
 """
 
 from __future__ import annotations
@@ -21,7 +26,10 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from usvswarm.errors import ScenarioError
+from usvswarm.params.sensing import SafetyLaw
 from usvswarm.vehicles import VehicleModel
 
 
@@ -65,6 +73,15 @@ def _losses(axes: dict, base) -> dict:
     return {"sim": {"losses": (VehicleLoss(0, t),) if t >= 0 else ()}}
 
 
+def _reference(axes: dict, base) -> dict:
+    """``reference``: reference shaping (``[vehicle.reference] enabled``) on or off."""
+    ref = dataclasses.replace(base.vehicle.reference, enabled=bool(axes["reference"]))
+    return {"vehicle": {"reference": ref}}
+
+
+UNIT = Rule(lambda v: 0 <= v < 1, ">= 0 and < 1")
+
+
 @dataclass(frozen=True)
 class Axis:
     """One sweep axis (see the module docstring).
@@ -103,6 +120,24 @@ AXES: tuple[Axis, ...] = (
     Axis("loss_time_s", float, None, apply=_losses,
          doc="vehicle 0 stops responding at that time; negative: no loss"),
     Axis("vehicle_model", VehicleModel, None, "vehicle.model"),
+    Axis("reference", bool, None, apply=_reference,
+         doc="reference shaping ([vehicle.reference] enabled) on or off"),
+    Axis("safety", SafetyLaw, None, "swarm.safety",
+         doc='the safety law: "paper" (Eqs. 13-18 alone) or "barrier" (with the filter)'),
+    # [sensing] (issue 10): absolute error, relative sensor, radio
+    Axis("gnss_noise_m", float, NONNEG, "sensing.gnss_noise_m"),
+    Axis("gnss_tau_s", float, NONNEG, "sensing.gnss_tau_s"),
+    Axis("relative", bool, None, "sensing.relative"),
+    Axis("relative_range_noise_m", float, NONNEG, "sensing.relative_range_noise_m"),
+    Axis("relative_bearing_noise_deg", float, NONNEG, "sensing.relative_bearing_noise_deg"),
+    Axis("relative_rate_hz", float, POSITIVE, "sensing.relative_rate_hz"),
+    Axis("relative_range_m", float, POSITIVE, "sensing.relative_range_m"),
+    Axis("broadcast_hz", float, NONNEG, "sensing.broadcast_hz",
+         doc="0 = ideal link (then latency_s, packet_loss, radio_range_m must be at default)"),
+    Axis("latency_s", float, NONNEG, "sensing.latency_s"),
+    Axis("packet_loss", float, UNIT, "sensing.packet_loss"),
+    Axis("radio_range_m", float, POSITIVE, "sensing.radio_range_m"),
+    Axis("dead_reckoning", bool, None, "sensing.dead_reckoning"),
 )
 
 AXIS_BY_NAME: dict[str, Axis] = {a.name: a for a in AXES}
@@ -154,6 +189,10 @@ def _coerce(axis: Axis, value, old):
         except KeyError:
             allowed = [m.name.lower().replace("_", "-") for m in type(old)]
             raise ValueError(f"{axis.name} must be one of {allowed}, got {value!r}") from None
+    if axis.type is bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{axis.name} must be true or false, got {value!r}")
+        return bool(value)
     if axis.type is float:
         return float(value)
     if axis.type is int:
@@ -200,10 +239,10 @@ def apply_axes(base, axes: dict, seed: int, run=None):
         updates["outputs"] = {"figures": figures, "report": figures, "export": False,
                               "animate": False}
         return R(base, **{s: R(getattr(base, s), **kw) for s, kw in updates.items()})
-    except ScenarioError:
-        raise
-    except (TypeError, ValueError) as exc:
-        shown = ", ".join(f"{k} = {v!r}" for k, v in axes.items())
+    except (ScenarioError, TypeError, ValueError) as exc:
+        if isinstance(exc, ScenarioError) and str(exc).startswith("sweep axes"):
+            raise
+        shown = ", ".join(f"{k} = {_plain(v)!r}" for k, v in axes.items())
         raise ScenarioError(f"sweep axes ({shown}): {exc}") from None
 
 
