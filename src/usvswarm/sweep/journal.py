@@ -164,6 +164,18 @@ def write_parquet(csv_path: Path, parquet_path: Path) -> Path:
 
 # --------------------------------------------------------------------------------------
 # results folder
+def _json_safe(v):
+    """``v`` with non-finite floats as their TOML spelling (``inf``, ``-inf``, ``nan``): strict
+    JSON has no infinity, and ``sensing.radio_range_m`` defaults to it."""
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if v != v else ("inf" if v > 0 else "-inf")
+    return v
+
+
 def sweep_fingerprint(spec, base, runs) -> dict:
     """What makes two sweeps the same: the parsed file, the resolved base scenario, the runs."""
     from usvswarm.config import to_dict
@@ -179,6 +191,7 @@ def sweep_fingerprint(spec, base, runs) -> dict:
         "runs": [{"run_id": r.run_id, **r.axis_columns(), "seed_index": r.seed_index,
                   "seed": r.seed} for r in runs],
     }
+    content = _json_safe(content)
     digest = hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
     return {"fingerprint": digest, **content}
 

@@ -2,8 +2,15 @@
 Student-t intervals, grouped by an axis (all that the summary page and figures show).
 
 Inputs are the rows as a pandas DataFrame (:func:`usvswarm.sweep.load_runs`). A run is a
-*success* when it arrived with no collision and no grounding; a run that raised counts as a
-failure. scipy.stats does the intervals (imported lazily).
+*success* (:func:`usvswarm.sweep.worker.is_success`) when it arrived, no pair of vehicles
+came within the collision distance (``outputs.collision_m``, 2 m: ``collisions = 0``) and
+no vehicle grounded; a run that raised counts as a failure. scipy.stats does the intervals
+(imported lazily).
+
+An axis with more than :data:`MAX_GROUPS` distinct numeric values (a ``[ranges]`` axis of
+the random design) is grouped into :data:`N_BINS` equal-width bins over its values.
+When the sweep has a ``safety`` axis, :func:`law_table` and :func:`success_by` give every
+number for each law side by side (the same runs: common random numbers).
 """
 
 from __future__ import annotations
@@ -65,11 +72,62 @@ def ok_flags(df) -> np.ndarray:
     return (df["status"] == RunStatus.OK.value).to_numpy()
 
 
+#: More distinct values than this: the axis is binned (see the module docstring).
+MAX_GROUPS = 12
+#: Bins of a binned axis.
+N_BINS = 5
+
+#: The column of the safety law (the ``safety`` axis).
+LAW_COLUMN = "safety"
+
+
+def _numeric(column) -> bool:
+    from pandas.api import types
+
+    return types.is_numeric_dtype(column) and not types.is_bool_dtype(column)
+
+
+def _bins(values: np.ndarray) -> np.ndarray | None:
+    """Bin edges of a numeric axis with many values (None: group by value)."""
+    v = values[np.isfinite(values)]
+    if np.unique(v).size <= MAX_GROUPS:
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    if np.all(v == np.round(v)):  # integers: integer edges
+        edges = np.unique(np.round(np.linspace(lo, hi + 1, N_BINS + 1)))
+    else:
+        edges = np.linspace(lo, hi, N_BINS + 1)
+    return edges
+
+
+def _binned_groups(df, col: str, edges: np.ndarray) -> list[tuple[str, object, object]]:
+    v = df[col].to_numpy(float)
+    integer = np.all(edges == np.round(edges)) and np.all(v == np.round(v))
+    idx = np.clip(np.searchsorted(edges, v, side="right") - 1, 0, len(edges) - 2)
+    out = []
+    for b in range(len(edges) - 1):
+        sub = df[idx == b]
+        if len(sub) == 0:
+            continue
+        a, z = edges[b], edges[b + 1]
+        if integer:
+            label = f"{a:g}-{z - 1:g}" if z - 1 > a else f"{a:g}"
+        else:
+            label = f"[{a:.3g}, {z:.3g}" + ("]" if b == len(edges) - 2 else ")")
+        out.append((label, 0.5 * (a + z - (1 if integer else 0)), sub))
+    return out
+
+
 def axis_groups(df, axis: str) -> list[tuple[str, object, object]]:
-    """[(label, x value or None, sub-frame)] of the rows grouped by an axis, in value order."""
+    """[(label, x value or None, sub-frame)] of the rows grouped by an axis, in value order
+    (a numeric axis with more than :data:`MAX_GROUPS` values in :data:`N_BINS` bins)."""
     cols = axis_key_columns(axis)
     if any(c not in df.columns for c in cols):
         return []
+    if len(cols) == 1 and len(df) and _numeric(df[cols[0]]):
+        edges = _bins(df[cols[0]].to_numpy(float))
+        if edges is not None:
+            return _binned_groups(df, cols[0], edges)
     out = []
     for key, sub in df.groupby(cols if len(cols) > 1 else cols[0], sort=True, dropna=False):
         if len(cols) > 1:
@@ -96,6 +154,75 @@ def success_table(df, axis: str) -> list[dict]:
         rows.append({"value": label, "x": x, "runs": n, "successes": k,
                      "rate": k / n if n else math.nan, "lo": float(lo), "hi": float(hi)})
     return rows
+
+
+def laws(df) -> list[str]:
+    """The safety laws of the rows (``safety`` column), in sorted order; [] without it."""
+    if LAW_COLUMN not in df.columns:
+        return []
+    return sorted(str(v) for v in df[LAW_COLUMN].dropna().unique())
+
+
+def by_law(df) -> list[tuple[str, object]]:
+    """[(law, sub-frame)] of the rows per safety law; [] without a ``safety`` column."""
+    return [(law, df[df[LAW_COLUMN].astype(str) == law]) for law in laws(df)]
+
+
+def success_by(df, axis: str) -> dict[str, list[dict]]:
+    """{law: :func:`success_table` of its rows by ``axis``}, the laws side by side (the same
+    axis groups for every law: bins are taken over all rows)."""
+    groups = axis_groups(df, axis)
+    out: dict[str, list[dict]] = {}
+    for law in laws(df):
+        rows = []
+        for label, x, sub in groups:
+            sub = sub[sub[LAW_COLUMN].astype(str) == law]
+            n = len(sub)
+            k = int(success_flags(sub).sum())
+            lo, hi = wilson_interval(k, n)
+            rows.append({"value": label, "x": x, "runs": n, "successes": k,
+                         "rate": k / n if n else math.nan, "lo": float(lo), "hi": float(hi)})
+        out[law] = rows
+    return out
+
+
+def _col(df, name: str) -> np.ndarray:
+    return df[name].to_numpy(float) if name in df.columns else np.full(len(df), math.nan)
+
+
+def outcome_row(df, label: str = "all runs") -> dict:
+    """Success (Wilson 95 %), near misses, collisions, groundings, min true separation and
+    time to arrive of the rows ``df``.
+
+    near_misses / collisions: total entries and runs with at least one; min_sep_m: the
+    smallest minimum pairwise separation of any run, min_sep_p05_m its 5th percentile over
+    runs; arrive_s: mean (Student-t 95 % CI) of ``duration_s`` over the runs that arrived."""
+    n = len(df)
+    k = int(success_flags(df).sum())
+    lo, hi = wilson_interval(k, n)
+    near, coll, grd = _col(df, "near_misses"), _col(df, "collisions"), _col(df, "groundings")
+    sep = _col(df, "min_separation_m")
+    sep = sep[np.isfinite(sep)]
+    arrived = df["arrived"].fillna(False).astype(bool).to_numpy() if "arrived" in df.columns \
+        else np.zeros(n, bool)
+    m, mlo, mhi = mean_ci(_col(df, "duration_s")[arrived])
+    finite = np.isfinite
+    return {"law": label, "runs": n, "successes": k, "rate": k / n if n else math.nan,
+            "lo": float(lo), "hi": float(hi),
+            "near_misses": int(np.nansum(near)) if finite(near).any() else 0,
+            "runs_near_miss": int(np.sum(near > 0)),
+            "collisions": int(np.nansum(coll)) if finite(coll).any() else 0,
+            "runs_collision": int(np.sum(coll > 0)),
+            "runs_grounding": int(np.sum(grd > 0)),
+            "arrived": int(arrived.sum()),
+            "min_sep_m": float(sep.min()) if sep.size else math.nan,
+            "min_sep_p05_m": float(np.percentile(sep, 5)) if sep.size else math.nan,
+            "arrive_s": m, "arrive_lo_s": mlo, "arrive_hi_s": mhi}
+
+
+def law_table(df) -> list[dict]:
+    """:func:`outcome_row` per safety law (the ``safety`` column); [] without it."""
+    return [outcome_row(sub, law) for law, sub in by_law(df)]
 
 
 def xte_table(df) -> list[dict]:
@@ -162,7 +289,15 @@ def failed_runs(df, limit: int = 50) -> list[tuple[str, str]]:
 
 
 __all__ = [
+    "LAW_COLUMN",
+    "MAX_GROUPS",
+    "N_BINS",
     "axis_groups",
+    "by_law",
+    "law_table",
+    "laws",
+    "outcome_row",
+    "success_by",
     "distribution_groups",
     "failed_runs",
     "mean_ci",
