@@ -7,7 +7,7 @@ import os
 import time
 import uuid
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from usvswarm.errors import ScenarioError
@@ -57,6 +57,9 @@ class SweepResult:
     n_success: int
     summary_html: Path | None
     wall_time_s: float
+    #: the outcome per safety law (:func:`usvswarm.sweep.stats.law_table`) when the sweep
+    #: has a ``safety`` axis, else empty
+    laws: list[dict] = field(default_factory=list)
 
 
 def default_workers() -> int:
@@ -141,14 +144,21 @@ def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, r
         write_run_scenarios(out, runs)
     write_parquet(journal.path, out / "runs.parquet")
     summary_path = None
+    laws: list[dict] = []
+    if summary or "safety" in spec.axis_names:
+        df = load_runs(journal.path)
     if summary:
         from usvswarm.sweep.summary import write_sweep_summary
 
-        summary_path = write_sweep_summary(out, load_runs(journal.path), spec.axis_names,
+        summary_path = write_sweep_summary(out, df, spec.axis_names,
                                            dump_spec(spec), title=f"usvswarm sweep: {spec.name}")
+    if "safety" in spec.axis_names:
+        from usvswarm.sweep.stats import law_table
+
+        laws = law_table(df)
     counts = journal.counts()
     return SweepResult(out, len(runs), len(todo), counts[RunStatus.OK], counts[RunStatus.ERROR],
-                       journal.n_success(), summary_path, time.perf_counter() - t_start)
+                       journal.n_success(), summary_path, time.perf_counter() - t_start, laws)
 
 
 def _connect(client, scheduler, workers):
@@ -244,7 +254,8 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
 
 
 def run_sweep_cli(args) -> int:
-    """``usvswarm sweep``: parse the arguments, run the sweep, print one summary line."""
+    """``usvswarm sweep``: parse the arguments, run the sweep, print one summary line (and,
+    with a ``safety`` axis, the outcome table per law below it)."""
     import sys
 
     if args.example and args.sweep:
@@ -263,6 +274,11 @@ def run_sweep_cli(args) -> int:
     print(f"sweep {spec.name}: {res.n_runs} runs ({res.n_submitted} run now, {res.n_ok} ok, "
           f"{res.n_error} errors), success {rate}, {res.wall_time_s:.1f} s wall "
           f"-> {res.out_dir}/summary.html")
+    if res.laws:  # both laws side by side on the same runs
+        from usvswarm.viz.sweep_figures import law_table_text
+
+        for line in law_table_text(res.laws):
+            print("  " + line)
     return 0
 
 

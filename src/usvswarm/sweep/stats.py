@@ -157,10 +157,15 @@ def success_table(df, axis: str) -> list[dict]:
 
 
 def laws(df) -> list[str]:
-    """The safety laws of the rows (``safety`` column), in sorted order; [] without it."""
+    """The safety laws of the rows (``safety`` column) in the order of
+    :class:`~usvswarm.params.sensing.SafetyLaw` (paper first); [] without it."""
+    from usvswarm.params.sensing import SafetyLaw
+
     if LAW_COLUMN not in df.columns:
         return []
-    return sorted(str(v) for v in df[LAW_COLUMN].dropna().unique())
+    order = {m.value: i for i, m in enumerate(SafetyLaw)}
+    return sorted((str(v) for v in df[LAW_COLUMN].dropna().unique()),
+                  key=lambda v: (order.get(v, len(order)), v))
 
 
 def by_law(df) -> list[tuple[str, object]]:

@@ -1,7 +1,9 @@
 """The end of a sweep: ``DIR/figures/*.png`` and the self-contained ``DIR/summary.html``.
 
 The numbers come from :mod:`usvswarm.sweep.stats`; :mod:`usvswarm.viz.sweep_figures` draws
-and prints them (it never imports the sweep).
+and prints them (it never imports the sweep). A sweep with a ``safety`` axis gets the
+outcome table per law (success with its Wilson interval, near misses, collisions, minimum
+true separation, time to arrive) and every success table and figure per law side by side.
 """
 
 from __future__ import annotations
@@ -22,14 +24,20 @@ def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
     tables = {a: stats.success_table(df, a) for a in axes}
     # an axis with a single value is a constant of the sweep: tabled, not plotted
     plotted = [a for a in axes if len(tables[a]) > 1]
-    success_figs = {a: tables[a] for a in plotted}
-    if not plotted:
+    law_rows = stats.law_table(df) if stats.LAW_COLUMN in axes else []
+    by_law = {}
+    if law_rows:  # every axis table and figure side by side for each safety law
+        by_law = {a: stats.success_by(df, a) for a in axes if a != stats.LAW_COLUMN}
+        success_figs = {a: by_law[a] for a in plotted if a != stats.LAW_COLUMN}
+    else:
+        success_figs = {a: tables[a] for a in plotted}
+    if not success_figs:
         success_figs = {"_all": stats.success_table(df.assign(_all="all runs"), "_all")}
     group, groups = stats.distribution_groups(df, plotted)
     xte = stats.xte_table(df)
     figures = make_sweep_figures(success_figs, groups, group, xte, out_dir)
     page = render_sweep_summary(stats.overview(df), tables, xte, stats.failed_runs(df), figures,
-                                sweep_toml, title)
+                                sweep_toml, title, laws=law_rows, by_law=by_law)
     return write_text(Path(out_dir) / "summary.html", page)
 
 

@@ -37,22 +37,33 @@ def _new_figure(figsize):
     return new_figure(figsize=figsize)
 
 
-def plot_success_vs_axis(rows: list[dict], axis: str):
+#: Colours of the series of a success figure (one per safety law).
+SERIES_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple")
+
+
+def plot_success_vs_axis(rows, axis: str):
     """Success rate against one axis with Wilson 95 % intervals (a Figure); ``rows``: the
-    axis' success table."""
+    axis' success table, or {series label (a safety law): table} drawn side by side."""
     fig = _new_figure((6.0, 4.0))
     ax = fig.add_subplot(1, 1, 1)
+    series = rows if isinstance(rows, dict) else {"": rows}
+    rows = next(iter(series.values()), [])
     numeric = rows and all(r["x"] is not None for r in rows) and len(rows) > 1
     xs = np.array([r["x"] for r in rows], float) if numeric else np.arange(len(rows), dtype=float)
-    rate = np.array([r["rate"] for r in rows], float)
-    lo = np.array([r["lo"] for r in rows], float)
-    hi = np.array([r["hi"] for r in rows], float)
-    yerr = np.clip([rate - lo, hi - rate], 0.0, None)  # rounding at k = 0 or k = n
-    ax.errorbar(xs, rate, yerr=yerr, fmt="o-", capsize=4, color="tab:blue",
-                label="success rate, Wilson 95 % CI")
-    for x, r in zip(xs, rows):
-        ax.annotate(f"{r['successes']}/{r['runs']}", (x, r["rate"]), textcoords="offset points",
-                    xytext=(4, 6), fontsize=8, color="0.3")
+    span = float(np.ptp(xs)) if xs.size > 1 else 1.0
+    for j, (name, table) in enumerate(series.items()):
+        shift = (j - 0.5 * (len(series) - 1)) * 0.015 * span  # intervals side by side
+        rate = np.array([r["rate"] for r in table], float)
+        lo = np.array([r["lo"] for r in table], float)
+        hi = np.array([r["hi"] for r in table], float)
+        yerr = np.clip([rate - lo, hi - rate], 0.0, None)  # rounding at k = 0 or k = n
+        label = f"{name}: success, Wilson 95 % CI" if name else "success rate, Wilson 95 % CI"
+        ax.errorbar(xs + shift, rate, yerr=yerr, fmt="o-", capsize=4,
+                    color=SERIES_COLOURS[j % len(SERIES_COLOURS)], label=label)
+        for x, r in zip(xs + shift, table):
+            ax.annotate(f"{r['successes']}/{r['runs']}", (x, r["rate"]),
+                        textcoords="offset points", xytext=(4, 6 - 14 * j), fontsize=7,
+                        color="0.3")
     if not numeric:
         ax.set_xticks(xs, [r["value"] for r in rows])
     ax.set_ylim(-0.05, 1.08)
@@ -178,13 +189,55 @@ def _pct(p: float) -> str:
     return "n/a" if not math.isfinite(p) else f"{100 * p:.0f} %"
 
 
+def _num(v: float, fmt: str = ".3g") -> str:
+    return "n/a" if v is None or not math.isfinite(v) else format(v, fmt)
+
+
+def law_table_html(laws: list[dict]) -> str:
+    """The outcome table, one row per safety law (rows of ``law_table``)."""
+    return _table(
+        ["safety law", "runs", "successes", "success (Wilson 95 % CI)",
+         "near misses (runs with any)", "collisions (runs with any)", "runs grounded",
+         "min true separation (m)", "5th pct of min separation (m)", "arrived",
+         "time to arrive, mean (t 95 % CI) (s)"],
+        [[r["law"], r["runs"], r["successes"],
+          f"{_pct(r['rate'])} [{_pct(r['lo'])}, {_pct(r['hi'])}]",
+          f"{r['near_misses']} ({r['runs_near_miss']})",
+          f"{r['collisions']} ({r['runs_collision']})", r["runs_grounding"],
+          _num(r["min_sep_m"]), _num(r["min_sep_p05_m"]), r["arrived"],
+          f"{_num(r['arrive_s'], '.1f')} [{_num(r['arrive_lo_s'], '.1f')}, "
+          f"{_num(r['arrive_hi_s'], '.1f')}]"] for r in laws])
+
+
+def law_table_text(laws: list[dict]) -> list[str]:
+    """The outcome table per safety law as plain-text lines (the CLI's summary)."""
+    head = (f"{'law':<9}{'runs':>6}{'success':>9}  {'Wilson 95 % CI':<16}{'near misses':>12}"
+            f"{'(runs)':>7}{'collisions':>11}{'(runs)':>7}{'grounded':>9}"
+            f"{'min sep m':>10}{'arrive s':>10}")
+    lines = [head]
+    for r in laws:
+        ci = f"[{_pct1(r['lo'])}, {_pct1(r['hi'])}]"
+        lines.append(f"{r['law']:<9}{r['runs']:>6}{_pct1(r['rate']):>9}  {ci:<16}"
+                     f"{r['near_misses']:>12}{r['runs_near_miss']:>7}{r['collisions']:>11}"
+                     f"{r['runs_collision']:>7}{r['runs_grounding']:>9}"
+                     f"{_num(r['min_sep_m'], '.2f'):>10}{_num(r['arrive_s'], '.0f'):>10}")
+    return lines
+
+
+def _pct1(p: float) -> str:
+    return "n/a" if not math.isfinite(p) else f"{100 * p:.1f}%"
+
+
 def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte: list[dict],
                          failed: list[tuple[str, str]], figures: dict[str, Path],
-                         sweep_toml: str, title: str) -> str:
+                         sweep_toml: str, title: str, laws: list[dict] | None = None,
+                         by_law: dict[str, dict[str, list[dict]]] | None = None) -> str:
     """The summary page as a string: overview, success per axis, figures, errors, sweep file.
 
     ``overview``: runs, ok, successes, rate, lo, hi, median_wall_time_s; ``success``: {axis:
-    success table}; ``failed``: [(run_id, error)]."""
+    success table}; ``failed``: [(run_id, error)]. ``laws``: the outcome rows per safety law
+    (``law_table``), shown first; ``by_law``: {axis: {law: success table}}, shown instead of
+    ``success[axis]`` with the laws side by side."""
     esc = html.escape
     n, ok, k = overview["runs"], overview["ok"], overview["successes"]
     wall = overview["median_wall_time_s"]
@@ -202,7 +255,30 @@ def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte: li
                   f"{_pct(overview['rate'])} [{_pct(overview['lo'])}, {_pct(overview['hi'])}]"],
                  ["median wall time per run (s)", wall if wall is not None else "n/a"],
              ])]
+    if laws:
+        parts.append("<h2>Outcome by safety law</h2>")
+        parts.append('<p class="meta">Each point of the sweep is run with every law on the '
+                     "same seed (common random numbers). Near misses: entries of a pair into "
+                     "the 2 eta zone; collisions: entries within the collision distance "
+                     "(true positions).</p>")
+        parts.append(law_table_html(laws))
+    by_law = by_law or {}
     for axis, rows in success.items():
+        if axis in by_law:
+            names = list(by_law[axis])
+            parts.append(f"<h2>Success rate by {esc(axis)}, per safety law</h2>")
+            header = [axis] + [f"{law}: {h}" for law in names
+                               for h in ("runs", "successes", "rate (Wilson 95 % CI)")]
+            body = []
+            for i, r in enumerate(rows):
+                line = [r["value"]]
+                for law in names:
+                    q = by_law[axis][law][i]
+                    line += [q["runs"], q["successes"],
+                             f"{_pct(q['rate'])} [{_pct(q['lo'])}, {_pct(q['hi'])}]"]
+                body.append(line)
+            parts.append(_table(header, body))
+            continue
         parts.append(f"<h2>Success rate by {esc(axis)}</h2>")
         parts.append(_table([axis, "runs", "successes", "rate", "Wilson 95 % CI"], [
             [r["value"], r["runs"], r["successes"], _pct(r["rate"]),
@@ -226,6 +302,8 @@ def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte: li
 
 
 __all__ = [
+    "law_table_html",
+    "law_table_text",
     "make_sweep_figures",
     "plot_distributions",
     "plot_success_vs_axis",
