@@ -4,7 +4,10 @@ Compares the compiled engine (``usvswarm.sim.engine.simulate``: one numba loop o
 with a plain-numpy step loop of the same equations (VT guidance, all-pairs saturated
 aggregation, kinematic vehicles) measured in the same run. Then the wall time of one whole
 simulation step at large N, on one thread and on all numba threads (the engine threads its
-per-vehicle loops from ``THREADED_MIN_N`` vehicles).
+per-vehicle loops from ``THREADED_MIN_N`` vehicles). Last, the cost of the safety
+mechanism (issue 10 item 6): the whole step with the barrier filter and reference shaping
+(the scenario default) against the paper's law without shaping, measured in the same run,
+interleaved (target: at most +25 % at N = 16384).
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
@@ -22,6 +25,8 @@ import numpy as np
 from usvswarm.guidance.swarm import SwarmParams
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.maps.grid import GridMap
+from usvswarm.params.reference import ReferenceParams
+from usvswarm.params.sensing import BarrierParams
 from usvswarm.planning.paths import SplinePath
 from usvswarm.sim.engine import SimConfig, initial_formation, simulate
 
@@ -101,32 +106,67 @@ def main(argv=None):
     print(f"whole step (measured guidance + vehicles + bookkeeping, ms; setup excluded by "
           f"differencing {STEPS_A} and {STEPS_B} steps); target at N = 16384: < 5 ms")
     print(f"{'N':>6} {'model':>10} {'1 thread':>9} {f'{default_threads} threads':>10} {'speed-up':>9}")
-    for n in [int(s) for s in args.step_sizes.split(",") if s]:
+    step_sizes = [int(s) for s in args.step_sizes.split(",") if s]
+    for n in step_sizes:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
         sw = SwarmParams(visibility_m=18.0)  # ~30 neighbours each in a 6 m lattice
         for model in ("kinematic", "otter"):
             ms = [step_ms(path, pos, psi, model, sw, th) for th in (1, 0)]
             print(f"{n:>6} {model:>10} {ms[0]:>9.2f} {ms[1]:>10.2f} {ms[0] / ms[1]:>8.2f}x")
+    print()
+    print("safety mechanism (barrier filter + reference shaping, ideal sensing) vs the paper's "
+          "law without shaping, whole step in ms, interleaved; target: ratio <= 1.25")
+    print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7}")
+    for n in step_sizes:
+        pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
+        sw = SwarmParams(visibility_m=18.0)
+        for model in ("kinematic", "otter"):
+            for th in (1, 0):
+                paper, barrier = mechanism_ms(path, pos, psi, model, sw, th)
+                label = "1" if th == 1 else str(default_threads)
+                print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {barrier:>8.2f} "
+                      f"{barrier / paper:>6.2f}x")
 
 
 STEPS_A, STEPS_B = 20, 120
 
 
-def step_ms(path, pos, psi, model, sw, threads, repeats=5) -> float:
-    """Wall time of one simulation step (ms), recording every 0.5 s as a scenario does: best
-    over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
-    cancels the per-run set-up."""
+def _runner(path, pos, psi, model, sw, threads, mechanism: bool):
+    """run(steps) -> wall seconds of a simulation of that many steps."""
+    extra = {"barrier": BarrierParams(), "reference": ReferenceParams()} if mechanism else {}
+
     def run(steps):
         t0 = time.perf_counter()
         simulate(path, None, pos, psi, vehicle=model, swarm=sw,
-                 config=SimConfig(t_max_s=steps * 0.1, record_dt_s=0.5, threads=threads))
+                 config=SimConfig(t_max_s=steps * 0.1, record_dt_s=0.5, threads=threads),
+                 **extra)
         return time.perf_counter() - t0
 
     run(2)  # compile / load the cache
+    return run
+
+
+def step_ms(path, pos, psi, model, sw, threads, repeats=5, mechanism=False) -> float:
+    """Wall time of one simulation step (ms), recording every 0.5 s as a scenario does: best
+    over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
+    cancels the per-run set-up. ``mechanism``: with the barrier filter and reference
+    shaping (else the paper's law, raw references)."""
+    run = _runner(path, pos, psi, model, sw, threads, mechanism)
     best = math.inf
     for _ in range(repeats):
         best = min(best, (run(STEPS_B) - run(STEPS_A)) / (STEPS_B - STEPS_A))
     return best * 1e3
+
+
+def mechanism_ms(path, pos, psi, model, sw, threads, repeats=5) -> tuple[float, float]:
+    """(paper, barrier + shaping) whole-step ms as :func:`step_ms`, the two measured in
+    alternation so that the machine's load affects both alike."""
+    runs = [_runner(path, pos, psi, model, sw, threads, m) for m in (False, True)]
+    best = [math.inf, math.inf]
+    for _ in range(repeats):
+        for j, run in enumerate(runs):
+            best[j] = min(best[j], (run(STEPS_B) - run(STEPS_A)) / (STEPS_B - STEPS_A))
+    return best[0] * 1e3, best[1] * 1e3
 
 if __name__ == "__main__":
     main()

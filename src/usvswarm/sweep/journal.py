@@ -256,16 +256,37 @@ def folder_lock(out: Path):
 
 
 def write_run_scenarios(out: Path, runs) -> None:
-    """``DIR/scenarios/<run_id>.toml``: each run's resolved scenario, so that
-    ``usvswarm run DIR/scenarios/<run_id>.toml`` reproduces the run's row exactly."""
-    from usvswarm.fileio import write_text
-    from usvswarm.scenario import dump_scenario
+    """``DIR/scenarios/<run_id>.toml``: each run's resolved scenario (every field written
+    out, but an infinite default such as ``sensing.radio_range_m``), so that ``usvswarm run
+    DIR/scenarios/<run_id>.toml`` reproduces the run's row exactly."""
+    import tomli_w
 
+    from usvswarm.fileio import write_text
+    from usvswarm.scenario import Scenario, scenario_to_dict
+
+    defaults = scenario_to_dict(Scenario())
     folder = out / "scenarios"
     for r in runs:
         target = folder / f"{r.run_id}.toml"
         if not target.exists():
-            write_text(target, dump_scenario(r.scenario))
+            d = _drop_infinite_defaults(scenario_to_dict(r.scenario), defaults)
+            write_text(target, tomli_w.dumps(d))
+
+
+def _drop_infinite_defaults(d: dict, defaults: dict) -> dict:
+    """``d`` without the non-finite floats that equal their default (``sensing.radio_range_m
+    = inf``): a scenario file cannot give them (numbers must be finite), and the loaded
+    scenario gets the same default back."""
+    out = {}
+    for k, v in d.items():
+        dv = defaults.get(k) if isinstance(defaults, dict) else None
+        if isinstance(v, dict):
+            out[k] = _drop_infinite_defaults(v, dv if isinstance(dv, dict) else {})
+        elif isinstance(v, float) and not math.isfinite(v) and v == dv:
+            continue
+        else:
+            out[k] = v
+    return out
 
 
 __all__ = [
