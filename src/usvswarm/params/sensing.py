@@ -144,7 +144,16 @@ class BarrierParams:
     collision_m: the true separation to keep, m (the metrics' collision distance, 2 m).
     gain_1ps: barrier gain gamma (1/s): how fast the pair may close on the margin.
     confidence_z: the margin holds the pair's position uncertainty at this many standard
-        deviations (3 = 99.7 % of a Gaussian error along the line of sight).
+        deviations along the line of sight. 5 (one-sided tail 2.9e-7), not 3: the margin
+        must hold for the whole run and every close pair, not at one instant. A correlated
+        GNSS error (Gauss-Markov, tau_s) gives ~T / tau independent draws per pair, so a
+        20-vehicle swarm (~40 close pairs) over 1000 s with tau = 30 s makes ~1300 draws per
+        run and 10^5-10^6 over a 1000-run sweep: the largest is ~4-5 sigma. With z = 3 the
+        robustness sweep (examples/robustness.toml) had 5 of 500 barrier runs collide, each
+        at N >= 15 and GNSS error >= 0.7 m correlated >= 27 s, the pair's line-of-sight
+        error at 3.5-4.5 sigma while the filter saw the pair at 6-7 m (outside its margin).
+        Ideal sensing (sigma = 0) is unaffected; with the relative sensor sigma is its
+        range error (0.1 m: +0.2 m of margin).
     lag_s: the vehicle's velocity response time (s): positions are predicted lag_s ahead
         and the margin grows by closing speed x lag_s (the reference is reached late).
     range_m: neighbours farther than this (perceived, plus z sigma) are ignored by the
@@ -160,7 +169,7 @@ class BarrierParams:
 
     collision_m: float = 2.0
     gain_1ps: float = 0.5
-    confidence_z: float = 3.0
+    confidence_z: float = 5.0
     lag_s: float = 2.0
     range_m: float = 15.0
     iterations: int = 8
