@@ -43,6 +43,42 @@ from usvswarm.params.sensing import (
 
 
 @numba.njit(cache=True, inline="always")
+def _neighbour(e, meas, vel, active, index, p_pos, p_vel, p_age, p_ok, p_act, direct):
+    """(ok, q_x, q_y, u_x, u_y, age, active) of candidate e: what i knows of neighbour j."""
+    if direct:
+        j = index[e]
+        return True, meas[j, 0], meas[j, 1], vel[j, 0], vel[j, 1], 0.0, active[j]
+    return p_ok[e], p_pos[e, 0], p_pos[e, 1], p_vel[e, 0], p_vel[e, 1], p_age[e], p_act[e]
+
+
+@numba.njit(cache=True, inline="always")
+def _half_plane(i, j, meas, vel, qx, qy, ux, uy, age, act, ugx, ugy, lag, gain, base, dv,
+                dead_reckoning):
+    """(n_x, n_y, b) of the half-plane n . v >= b of vehicle i against neighbour j."""
+    rx = meas[i, 0] - qx
+    ry = meas[i, 1] - qy
+    wx = vel[i, 0] - ux
+    wy = vel[i, 1] - uy
+    rx += lag * wx
+    ry += lag * wy
+    d = math.sqrt(rx * rx + ry * ry)
+    if d > 1e-9:
+        nx = rx / d
+        ny = ry / d
+    else:
+        nx = 1.0 if i < j else -1.0
+        ny = 0.0
+    closing = max(0.0, -(nx * wx + ny * wy))
+    drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
+    h = d - (base + closing * lag + age * drift)
+    if act:
+        b = nx * ugx + ny * ugy - 0.5 * gain * h
+    else:
+        b = nx * ux + ny * uy - gain * h
+    return nx, ny, b
+
+
+@numba.njit(cache=True, inline="always")
 def constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age, p_ok,
                 p_act, direct, dead_reckoning, barrier, cn):
     """Half-planes n . v >= b of vehicle i into ``cn[e] = (n_x, n_y, b, on)``; count on.
@@ -58,51 +94,80 @@ def constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_
     m = 0
     for e in range(offsets[i], offsets[i + 1]):
         cn[e, 3] = 0.0
-        if direct:
-            j = index[e]
-            qx = meas[j, 0]
-            qy = meas[j, 1]
-            ux = vel[j, 0]
-            uy = vel[j, 1]
-            age = 0.0
-            act = active[j]
-        else:
-            if not p_ok[e]:
-                continue
-            qx = p_pos[e, 0]
-            qy = p_pos[e, 1]
-            ux = p_vel[e, 0]
-            uy = p_vel[e, 1]
-            age = p_age[e]
-            act = p_act[e]
+        ok, qx, qy, ux, uy, age, act = _neighbour(e, meas, vel, active, index, p_pos, p_vel,
+                                                  p_age, p_ok, p_act, direct)
+        if not ok:
+            continue
         rx = meas[i, 0] - qx
         ry = meas[i, 1] - qy
         if rx * rx + ry * ry > rng2:
             continue
-        wx = vel[i, 0] - ux
-        wy = vel[i, 1] - uy
-        rx += lag * wx
-        ry += lag * wy
-        d = math.sqrt(rx * rx + ry * ry)
-        if d > 1e-9:
-            nx = rx / d
-            ny = ry / d
-        else:
-            nx = 1.0 if i < index[e] else -1.0
-            ny = 0.0
-        closing = max(0.0, -(nx * wx + ny * wy))
-        drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
-        h = d - (base + closing * lag + age * drift)
-        if act:
-            b = nx * ugx + ny * ugy - 0.5 * gain * h
-        else:
-            b = nx * ux + ny * uy - gain * h
+        nx, ny, b = _half_plane(i, index[e], meas, vel, qx, qy, ux, uy, age, act, ugx, ugy,
+                                lag, gain, base, dv, dead_reckoning)
         cn[e, 0] = nx
         cn[e, 1] = ny
         cn[e, 2] = b
         cn[e, 3] = 1.0
         m += 1
     return m
+
+
+#: Relative slack of :func:`violated`'s sufficient test (a pair within it is computed).
+_SLACK = 1e-6
+
+
+@numba.njit(cache=True, inline="always")
+def violated(i, vx, vy, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age,
+             p_ok, p_act, direct, dead_reckoning, barrier):
+    """True if the reference (vx, vy) of vehicle i breaks one of its half-planes (exactly
+    the test :func:`project` starts with, on the half-planes of :func:`constraints`), with
+    nothing written: most vehicles, most steps, need no filtering.
+
+    A pair is computed only if a sufficient test does not already clear it: against an
+    active neighbour, n . (u^g - v) <= |u^g - v| =: a, and h >= |r| - 2 lag |w| - base -
+    age drift (|r + lag w| >= |r| - lag |w|, closing <= |w|), so the half-plane holds if
+    |r| >= 2 a / gain + base + age drift + 2 lag |w|; with |w| <= 1/4 + |w|^2 (m/s) the
+    test needs no square root. It is widened by ``_SLACK`` so that rounding never clears a
+    pair the exact test would not.
+    """
+    rng2 = barrier[BR_RANGE] ** 2
+    lag = barrier[BR_LAG]
+    gain = barrier[BR_GAIN]
+    base = barrier[BR_COLLISION] + barrier[BR_Z] * barrier[BR_SIGMA]
+    dv = barrier[BR_DV]
+    ax = ugx - vx
+    ay = ugy - vy
+    a = math.sqrt(ax * ax + ay * ay)
+    clear0 = (2.0 * a / gain + base + 0.5 * lag) * (1.0 + _SLACK) + _SLACK
+    lag2 = 2.0 * lag * (1.0 + _SLACK)
+    mx = meas[i, 0]
+    my = meas[i, 1]
+    vix = vel[i, 0]
+    viy = vel[i, 1]
+    for e in range(offsets[i], offsets[i + 1]):
+        ok, qx, qy, ux, uy, age, act = _neighbour(e, meas, vel, active, index, p_pos, p_vel,
+                                                  p_age, p_ok, p_act, direct)
+        if not ok:
+            continue
+        rx = mx - qx
+        ry = my - qy
+        r2 = rx * rx + ry * ry
+        if r2 > rng2:
+            continue
+        if act:
+            wx = vix - ux
+            wy = viy - uy
+            clear = clear0 + lag2 * (wx * wx + wy * wy)
+            if age > 0.0:
+                drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
+                clear += age * drift * (1.0 + _SLACK)
+            if r2 >= clear * clear:
+                continue
+        nx, ny, b = _half_plane(i, index[e], meas, vel, qx, qy, ux, uy, age, act, ugx, ugy,
+                                lag, gain, base, dv, dead_reckoning)
+        if nx * vx + ny * vy < b:
+            return True
+    return False
 
 
 @numba.njit(cache=True, inline="always")

@@ -20,7 +20,7 @@ import numpy as np
 from usvswarm.params.guidance import SW_SPEED_MAX
 from usvswarm.params.sensing import BR_ITER, SN_DEAD_RECKONING, SN_PERIOD
 from usvswarm.sensing.aggregate import aggregate_perceived
-from usvswarm.sensing.barrier import constraints, project
+from usvswarm.sensing.barrier import constraints, project, violated
 from usvswarm.sensing.comm import RING, broadcast, perceive
 from usvswarm.sensing.neighbours import csr_within
 
@@ -85,7 +85,9 @@ def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos,
 
     The reference is rebuilt as a ground velocity (speed_ref along heading_ref, plus the
     current when guidance compensates it), projected by :func:`project`, and turned back
-    into references; a filtered reference may be slower than the paper's lower bound
+    into references (only for a vehicle whose reference breaks a half-plane,
+    :func:`~usvswarm.sensing.barrier.violated`: the others are left as they are, as
+    :func:`project` would); a filtered reference may be slower than the paper's lower bound
     (stopping is how a USV gives way), never faster than its upper bound.
     """
     dr = sensing[SN_DEAD_RECKONING] != 0.0
@@ -96,14 +98,18 @@ def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos,
         acted[i] = False
         if not active[i]:
             continue
-        m = constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age,
-                        p_ok, p_act, direct, dr, barrier, cn)
-        if m == 0:
-            continue
         cx = cur[i * stride, 0] if comp else 0.0
         cy = cur[i * stride, 1] if comp else 0.0
         vx = speed_ref[i] * math.cos(heading_ref[i]) + cx
         vy = speed_ref[i] * math.sin(heading_ref[i]) + cy
+        # the usual case, checked without writing the half-planes: none is broken
+        if not violated(i, vx, vy, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel,
+                        p_age, p_ok, p_act, direct, dr, barrier):
+            continue
+        m = constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age,
+                        p_ok, p_act, direct, dr, barrier, cn)
+        if m == 0:
+            continue
         fx, fy, changed = project(i, vx, vy, offsets, cn, corr, iters)
         if not changed:
             continue
