@@ -21,6 +21,32 @@ run id to the same axis values and seed. The seed of index ``k`` is
 ``SeedSequence([root_seed, k]).generate_state(1)[0]``, the *same* at every axis point: common
 random numbers, so differences between axis points are not masked by different noise draws.
 
+**Random (Monte-Carlo) design.** A product grid over many axes is too large to run; instead
+``[sample] runs = N`` draws N points over ``[ranges]``::
+
+    [sample]
+    runs = 500
+    [ranges]                     # one entry per axis (not also in [axes])
+    n_vehicles = [2, 20]         # [lo, hi]: uniform; integers inclusive for an integer axis
+    gnss_noise_m = [0.0, 1.0]    #           uniform continuous for a float axis
+    current_direction_deg = { choices = [0.0, 90.0, 180.0, 270.0] }  # any axis: one of them
+    [axes]
+    safety = ["paper", "barrier"]    # crossed with every drawn point
+
+Each ``[ranges]`` axis is drawn from its own stream,
+``default_rng(SeedSequence([root_seed, SAMPLE_TAG, crc32(axis name)]))``, so a design is
+reproducible and adding an axis leaves the others' draws unchanged. Runs are: drawn points
+(slowest), then the ``[axes]`` product, then seeds; point ``j``'s seed indices are
+``j * seeds + k``, so every point has its own noise draws while the ``[axes]`` product of a
+point shares them (common random numbers: ``safety = ["paper", "barrier"]`` runs each point
+with both laws on the same seed). Bad ranges are one-line errors naming ``ranges.<axis>``.
+
+**Both laws side by side.** When ``safety`` is an axis (in ``[axes]`` or ``[ranges]``),
+``summary.html`` opens with the outcome per law (success with its Wilson 95 % interval, near
+misses, collisions, minimum true separation, time to arrive) and every success table and
+figure shows the laws side by side; ``usvswarm sweep`` prints the same table under its
+summary line. Axes with many distinct values (a ``[ranges]`` axis) are tabled in bins.
+
 Each run executes in a Dask worker and yields one row (run id, axis values, seed, every scalar
 of ``metrics.json``, per-vehicle distance and energy summed, wall time, status, error). Rows
 are appended to ``DIR/runs.csv`` as they finish (the journal: a killed sweep loses no finished
@@ -30,7 +56,9 @@ journal (rows recorded as errors are not re-run). ``DIR/sweep.json`` holds the r
 scenario, the run table and a fingerprint: a non-empty DIR of another sweep is refused, one
 of the same sweep needs ``--resume``; an ``flock`` keeps two sweeps out of one folder.
 
-A run *succeeds* when it arrived with no collision and no grounding; a run that raised is
+A run *succeeds* when it arrived, no pair of vehicles came within the collision distance
+(``outputs.collision_m``, 2 m; true positions: ``collisions = 0``) and no vehicle grounded
+(``groundings = 0``); a run that raised is
 recorded with ``status = "error"`` (type and message) and counts as not successful. The plan
 (A*, waypoints, smooth path) is cached per worker process on the planning inputs, so the
 seeds and the swarm axes of one map/route/current share one A* search. Each row has the

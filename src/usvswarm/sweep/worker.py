@@ -177,7 +177,8 @@ def _aggregate_per_vehicle(items, prefix: str = "") -> dict:
 
 
 def is_success(metrics: dict) -> bool:
-    """Arrived, no collision, no grounding."""
+    """Arrived, no true separation within the collision distance (``collisions = 0``: no pair
+    ever at or below ``outputs.collision_m``), no grounding (``groundings = 0``)."""
     return (bool(metrics.get("arrived")) and not metrics.get("collisions")
             and not metrics.get("groundings"))
 
