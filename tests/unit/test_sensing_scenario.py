@@ -16,7 +16,7 @@ from usvswarm.scenario import dump_scenario, load_scenario, scenario_from_dict
 from usvswarm.sweep import apply_axes, parse_sweep, plan_runs
 from usvswarm.sweep.axes import AXES, AXIS_BY_NAME
 from usvswarm.sweep.spec import sample_points
-from usvswarm.sweep.stats import law_table, success_by
+from usvswarm.sweep.stats import distribution_groups, law_table, success_by
 
 SMALL = """
 name = "small"
@@ -330,6 +330,10 @@ def test_law_table_and_success_by():
     assert [r["value"] for r in tables["paper"]] == [r["value"] for r in tables["barrier"]]
     by_n = success_by(df, "n_vehicles")  # 19 integer values: integer bins
     assert all("-" in r["value"] for r in by_n["paper"][:-1])
+    group, groups = distribution_groups(df, ["n_vehicles", "safety"], by_law=True)
+    assert group == "n_vehicles" and len(groups) == 2 * len(by_n["paper"])
+    assert groups[0][0].endswith("\npaper") and groups[1][0].endswith("\nbarrier")
+    assert sum(len(g["min_separation_m"]) for _, g in groups) == 80
 
 
 def test_sweep_with_a_safety_axis_reports_both_laws(tmp_path, capsys):

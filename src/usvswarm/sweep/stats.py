@@ -258,17 +258,24 @@ def group_axis(df, axes: list[str]) -> str | None:
 DISTRIBUTION_COLUMNS = ("min_separation_m", "min_shore_distance_m")
 
 
-def distribution_groups(df, axes: list[str]) -> tuple[str | None, list[tuple[str, dict]]]:
-    """(group axis, [(label, {column: finite values})]) for the distribution figure."""
+def distribution_groups(df, axes: list[str], by_law: bool = False
+                        ) -> tuple[str | None, list[tuple[str, dict]]]:
+    """(group axis, [(label, {column: finite values})]) for the distribution figure;
+    ``by_law``: each group split per safety law (labels ``"<group>\n<law>"``)."""
+    axes = [a for a in axes if not (by_law and a == LAW_COLUMN)]
     group = group_axis(df, list(axes))
     groups = axis_groups(df, group) if group else [("all runs", None, df)]
+    names = laws(df) if by_law else []
     out = []
     for label, _, sub in groups:
-        data = {}
-        for col in DISTRIBUTION_COLUMNS:
-            v = sub[col].to_numpy(float) if col in sub.columns else np.array([])
-            data[col] = v[np.isfinite(v)]
-        out.append((label, data))
+        parts = [(f"{label}\n{law}", sub[sub[LAW_COLUMN].astype(str) == law]) for law in names] \
+            if names else [(label, sub)]
+        for name, part in parts:
+            data = {}
+            for col in DISTRIBUTION_COLUMNS:
+                v = part[col].to_numpy(float) if col in part.columns else np.array([])
+                data[col] = v[np.isfinite(v)]
+            out.append((name, data))
     return group, out
 
 

@@ -95,7 +95,8 @@ def plot_distributions(groups: list[tuple[str, dict]], group: str | None = None)
             data.append(v if v.size else np.array([np.nan]))
             labels.append(label)
         ax.boxplot(data, showmeans=True, showfliers=False)
-        ax.set_xticks(np.arange(1, len(labels) + 1), labels)
+        ax.set_xticks(np.arange(1, len(labels) + 1), labels,
+                      fontsize=7 if len(labels) > 6 else None)
         rng = np.random.default_rng(0)  # jitter of the points only
         for i, v in enumerate(data):
             ax.plot(i + 1 + rng.uniform(-0.12, 0.12, v.size), v, ".", color="tab:blue",
