@@ -220,8 +220,8 @@ def prepare_sweep_dir(out: Path, info: dict, spec, resume: bool) -> list[dict]:
                 "the missing runs, or another --out)"
             )
         existing = read_journal(out / "runs.csv")
+    write_json(out / "sweep.json", info)  # first: a failure leaves the folder empty
     write_text(out / "sweep.toml", dump_spec(spec))
-    write_json(out / "sweep.json", info)
     return existing
 
 
