@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 import types
 import typing
 from typing import Any, Union
@@ -137,10 +138,14 @@ def from_dict(cls, data: dict, *, where: str = "", prefix: str = ""):
 
 
 def to_dict(obj) -> dict:
-    """Dataclass -> plain TOML-able dict (enums by lower-case name, tuples as lists, None dropped)."""
+    """Dataclass -> plain TOML-able dict (enums by lower-case name, tuples as lists, None dropped;
+    a non-finite float equal to its field's default, such as ``radio_range_m = inf``, left out:
+    :func:`from_dict` accepts finite numbers only and gives the default back)."""
     out = {}
     for f in _toml_fields(type(obj)).values():
         v = getattr(obj, f.name)
+        if isinstance(v, float) and not math.isfinite(v) and v == f.default:
+            continue
         v = _plain(v)
         if v is not None:
             out[f.name] = v
