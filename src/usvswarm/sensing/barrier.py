@@ -34,7 +34,7 @@ from usvswarm.params.sensing import (
     BR_COLLISION,
     BR_DV,
     BR_GAIN,
-    BR_ITER,
+    BR_ITER,  # noqa: F401 - re-exported: the kernel tests read barrier.BR_ITER
     BR_LAG,
     BR_RANGE,
     BR_SIGMA,
