@@ -9,7 +9,10 @@ picks by default (``auto``: the Verlet list kept across steps) and with the cell
 rebuilt every step, measured in the same run; ``vehicles`` is the vehicle kernel alone
 (``vehicle_step``, same swarm), the floor under the whole step. One-thread times are the
 process CPU time (``time.process_time``: a machine shared with other jobs inflates the
-wall clock, much less the CPU time of this process); threaded times are wall-clock.
+wall clock, much less the CPU time of this process); threaded times are wall-clock. Last,
+the cost of the safety mechanism (issue 10 item 6): the whole step with the barrier filter
+and reference shaping (the scenario default) against the paper's law without shaping,
+measured in the same run, interleaved (target: at most +25 % at N = 16384).
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
@@ -27,6 +30,8 @@ import numpy as np
 from usvswarm.guidance.swarm import SwarmParams
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.maps.grid import GridMap
+from usvswarm.params.reference import ReferenceParams
+from usvswarm.params.sensing import BarrierParams
 from usvswarm.planning.paths import SplinePath
 from usvswarm.sim.engine import SimConfig, initial_formation, simulate
 from usvswarm.vehicles import VehicleModel, initial_state, params_array
@@ -122,6 +127,21 @@ def main(argv=None):
                 name = "verlet" if search == "auto" else search
                 print(f"{n:>6} {model:>10} {name:>10} {cpu:>10.2f} {wall:>10.2f} {par:>10.2f} "
                       f"{veh:>9.2f}", flush=True)
+    print()
+    print("safety mechanism (barrier filter + reference shaping, ideal sensing) vs the paper's "
+          "law without shaping, whole step in ms (1 thread: CPU; threaded: wall), interleaved; "
+          "target: ratio <= 1.25")
+    print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7}")
+    for n in [int(s) for s in args.step_sizes.split(",") if s]:
+        pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
+        sw = SwarmParams(visibility_m=18.0)
+        for model in ("kinematic", "otter"):
+            for th in (1, 0):
+                clock = time.process_time if th == 1 else time.perf_counter
+                paper, barrier = mechanism_ms(path, pos, psi, model, sw, th, clock)
+                label = "1" if th == 1 else str(default_threads)
+                print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {barrier:>8.2f} "
+                      f"{barrier / paper:>6.2f}x", flush=True)
 
 
 def vehicles_ms(pos, psi, model, steps=20) -> float:
@@ -149,17 +169,38 @@ STEPS_A, STEPS_B = 20, 120
 REPEATS = 5
 
 
+def _runner(path, pos, psi, model, sw, threads, clock, mechanism: bool = False):
+    """run(steps) -> ``clock`` seconds of a simulation of that many steps; ``mechanism``: with
+    the barrier filter and reference shaping (else the paper's law, raw references)."""
+    extra = {"barrier": BarrierParams(), "reference": ReferenceParams()} if mechanism else {}
+
+    def run(steps):
+        t0 = clock()
+        simulate(path, None, pos, psi, vehicle=model, swarm=sw,
+                 config=SimConfig(t_max_s=steps * 0.1, record_dt_s=0.5, threads=threads),
+                 **extra)
+        return clock() - t0
+
+    run(2)  # compile / load the cache
+    return run
+
+
+def mechanism_ms(path, pos, psi, model, sw, threads, clock, repeats=REPEATS):
+    """(paper, barrier + shaping) whole-step ms as :func:`step_ms`, measured in alternation
+    so that the machine's load affects both alike."""
+    runs = [_runner(path, pos, psi, model, sw, threads, clock, m) for m in (False, True)]
+    best = [math.inf, math.inf]
+    for _ in range(repeats):
+        for j, run in enumerate(runs):
+            best[j] = min(best[j], (run(STEPS_B) - run(STEPS_A)) / (STEPS_B - STEPS_A))
+    return best[0] * 1e3, best[1] * 1e3
+
+
 def step_ms(path, pos, psi, model, sw, threads, clock=time.perf_counter, repeats=REPEATS) -> float:
     """Time of one simulation step (ms) on ``clock``, recording every 0.5 s as a scenario does:
     best over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
     cancels the per-run set-up."""
-    def run(steps):
-        t0 = clock()
-        simulate(path, None, pos, psi, vehicle=model, swarm=sw,
-                 config=SimConfig(t_max_s=steps * 0.1, record_dt_s=0.5, threads=threads))
-        return clock() - t0
-
-    run(2)  # compile / load the cache
+    run = _runner(path, pos, psi, model, sw, threads, clock)
     best = math.inf
     for _ in range(repeats):
         best = min(best, (run(STEPS_B) - run(STEPS_A)) / (STEPS_B - STEPS_A))

@@ -170,7 +170,7 @@ def run_folder():
 
 @pytest.fixture(scope="session")
 def synthetic_run(tmp_path_factory):
-    from usvswarm.viz.replay import write_replay
+    from usvswarm.outputs import write_replay
 
     root = tmp_path_factory.mktemp("synthetic-run")
     info = write_run_folder(root)
@@ -187,7 +187,7 @@ def open_water_1000(tmp_path_factory):
 
     from usvswarm.pipeline import run_scenario
     from usvswarm.scenario import load_scenario
-    from usvswarm.viz.replay import write_replay
+    from usvswarm.outputs import write_replay
 
     sc = load_scenario("open-water-1000")
     sc = sc.replace(outputs=dataclasses.replace(sc.outputs, figures=False, report=False,

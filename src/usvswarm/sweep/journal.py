@@ -164,6 +164,18 @@ def write_parquet(csv_path: Path, parquet_path: Path) -> Path:
 
 # --------------------------------------------------------------------------------------
 # results folder
+def _json_safe(v):
+    """``v`` with non-finite floats as their TOML spelling (``inf``, ``-inf``, ``nan``): strict
+    JSON has no infinity, and ``sensing.radio_range_m`` defaults to it."""
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if v != v else ("inf" if v > 0 else "-inf")
+    return v
+
+
 def sweep_fingerprint(spec, base, runs) -> dict:
     """What makes two sweeps the same: the parsed file, the resolved base scenario, the runs."""
     from usvswarm.config import to_dict
@@ -179,6 +191,7 @@ def sweep_fingerprint(spec, base, runs) -> dict:
         "runs": [{"run_id": r.run_id, **r.axis_columns(), "seed_index": r.seed_index,
                   "seed": r.seed} for r in runs],
     }
+    content = _json_safe(content)
     digest = hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
     return {"fingerprint": digest, **content}
 
@@ -207,8 +220,8 @@ def prepare_sweep_dir(out: Path, info: dict, spec, resume: bool) -> list[dict]:
                 "the missing runs, or another --out)"
             )
         existing = read_journal(out / "runs.csv")
+    write_json(out / "sweep.json", info)  # first: a failure leaves the folder empty
     write_text(out / "sweep.toml", dump_spec(spec))
-    write_json(out / "sweep.json", info)
     return existing
 
 
@@ -243,16 +256,37 @@ def folder_lock(out: Path):
 
 
 def write_run_scenarios(out: Path, runs) -> None:
-    """``DIR/scenarios/<run_id>.toml``: each run's resolved scenario, so that
-    ``usvswarm run DIR/scenarios/<run_id>.toml`` reproduces the run's row exactly."""
-    from usvswarm.fileio import write_text
-    from usvswarm.scenario import dump_scenario
+    """``DIR/scenarios/<run_id>.toml``: each run's resolved scenario (every field written
+    out, but an infinite default such as ``sensing.radio_range_m``), so that ``usvswarm run
+    DIR/scenarios/<run_id>.toml`` reproduces the run's row exactly."""
+    import tomli_w
 
+    from usvswarm.fileio import write_text
+    from usvswarm.scenario import Scenario, scenario_to_dict
+
+    defaults = scenario_to_dict(Scenario())
     folder = out / "scenarios"
     for r in runs:
         target = folder / f"{r.run_id}.toml"
         if not target.exists():
-            write_text(target, dump_scenario(r.scenario))
+            d = _drop_infinite_defaults(scenario_to_dict(r.scenario), defaults)
+            write_text(target, tomli_w.dumps(d))
+
+
+def _drop_infinite_defaults(d: dict, defaults: dict) -> dict:
+    """``d`` without the non-finite floats that equal their default (``sensing.radio_range_m
+    = inf``): a scenario file cannot give them (numbers must be finite), and the loaded
+    scenario gets the same default back."""
+    out = {}
+    for k, v in d.items():
+        dv = defaults.get(k) if isinstance(defaults, dict) else None
+        if isinstance(v, dict):
+            out[k] = _drop_infinite_defaults(v, dv if isinstance(dv, dict) else {})
+        elif isinstance(v, float) and not math.isfinite(v) and v == dv:
+            continue
+        else:
+            out[k] = v
+    return out
 
 
 __all__ = [
