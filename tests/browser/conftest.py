@@ -185,9 +185,9 @@ def open_water_1000(tmp_path_factory):
     import dataclasses
     import time
 
+    from usvswarm.outputs import write_replay
     from usvswarm.pipeline import run_scenario
     from usvswarm.scenario import load_scenario
-    from usvswarm.outputs import write_replay
 
     sc = load_scenario("open-water-1000")
     sc = sc.replace(outputs=dataclasses.replace(sc.outputs, figures=False, report=False,

@@ -236,7 +236,7 @@ def test_open_water_1000_page_is_small_and_plays_at_20_fps(open_water_1000, open
 @pytest.mark.parametrize("samples", [1, 3])
 def test_minimal_run_folder_one_vehicle_no_map(tmp_path, open_page, samples):
     """Only trajectories.csv (one vehicle, no map, path, scenario or metrics): still a page."""
-    from usvswarm.viz.replay import write_replay
+    from usvswarm.outputs import write_replay
 
     rows = "\n".join(f"{k}.0,0,{10.0 * k},5.0" for k in range(samples))
     (tmp_path / "trajectories.csv").write_text("t,vehicle,x_m,y_m\n" + rows + "\n")
