@@ -111,7 +111,7 @@ def test_sections_round_trip_through_load_and_dump(tmp_path):
 
 def test_defaults_are_ideal_sensing_with_the_barrier_and_shaping():
     sc = scenario_from_dict({}, "t")
-    assert sc.sensing.ideal and math.isinf(sc.sensing.radio_range_m)
+    assert sc.sensing.ideal and sc.sensing.radio_range_m is None  # unlimited
     assert sc.swarm.safety is SafetyLaw.BARRIER and sc.vehicle.reference.enabled
 
 
@@ -360,5 +360,5 @@ def test_sweep_with_a_safety_axis_reports_both_laws(tmp_path, capsys):
     assert "Outcome by safety law" in html and "per safety law" in html
     # the sweep's scenarios re-run (the default radio_range_m = inf is left out of them)
     again = load_scenario(tmp_path / "o" / "scenarios" / "r0001.toml")
-    assert math.isinf(again.sensing.radio_range_m) and again.swarm.safety is SafetyLaw.BARRIER
+    assert again.sensing.radio_range_m is None and again.swarm.safety is SafetyLaw.BARRIER
 
