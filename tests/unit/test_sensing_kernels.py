@@ -130,9 +130,9 @@ def _filter(pos, vel, vref, bp, ug=(0.0, 0.0), act=None, age=None):
     corr = np.zeros((idx.size, 2))
     out = vref.copy()
     for i in range(n):
-        barrier.constraints(i, pos, vel, act, ug[0], ug[1], off, idx, p_pos, p_vel, p_age,
-                            p_ok, p_act, False, True, bp, cn)
-        out[i] = barrier.project(i, vref[i, 0], vref[i, 1], off, cn, corr,
+        barrier.constraints(i, off[i], off[i + 1], pos, vel, act, ug[0], ug[1], idx, p_pos,
+                            p_vel, p_age, p_ok, p_act, False, True, bp, cn)
+        out[i] = barrier.project(vref[i, 0], vref[i, 1], off[i], off[i + 1], cn, corr,
                                  int(bp[barrier.BR_ITER]))[:2]
     return out, cn
 
@@ -241,3 +241,79 @@ def test_shaped_heading_converges_to_a_constant_reference():
         href = np.array([2.0])
         shape_references(sref, href, np.ones(1, bool), state, 0.1, rp)
     assert href[0] == pytest.approx(2.0, abs=1e-3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 30), st.integers(0, 2**31), st.booleans(), st.floats(0.0, 3.0))
+def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, direct, lag):
+    """violated() (the vectorised screen) is True whenever some half-plane of constraints()
+    is broken (what project() tests first), and False unless one is within rounding of
+    broken, with ideal sensing and with perceived (aged, lost) neighbours."""
+    g = np.random.default_rng(seed)
+    pos = g.uniform(0, 25, (n, 2))
+    vel = g.normal(0, 0.7, (n, 2))
+    act = g.uniform(size=n) > 0.2
+    bp = BarrierParams(lag_s=lag).as_array(0.3)
+    off, idx = neighbours.csr_within(pos, 30.0)
+    p_pos = pos[idx] + g.normal(0, 0.3, (idx.size, 2))
+    p_vel = vel[idx]
+    p_age = g.uniform(0, 2, idx.size)
+    p_ok = g.uniform(size=idx.size) > 0.1
+    p_act = act[idx]
+    cn = np.zeros((idx.size, 4))
+    ug = g.normal(0, 1, 2)
+    for i in range(n):
+        v = g.normal(0, 1, 2)
+        lo, hi = off[i], off[i + 1]
+        barrier.constraints(i, lo, hi, pos, vel, act, ug[0], ug[1], idx, p_pos, p_vel, p_age,
+                            p_ok, p_act, direct, True, bp, cn)
+        rows = cn[lo:hi][cn[lo:hi, 3] != 0]
+        slack = rows[:, :2] @ v - rows[:, 2]  # < 0: broken
+        got = barrier.violated(i, v[0], v[1], lo, hi, pos, vel, act, ug[0], ug[1], idx, p_pos,
+                               p_vel, p_age, p_ok, p_act, direct, True, bp)
+        if np.any(slack < 0):
+            assert got
+        elif not got:
+            continue
+        else:
+            assert slack.min() < 1e-6
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(2, 120), st.integers(0, 2**31), st.floats(0.0, 2.0))
+def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
+    """The filter over the guidance's Verlet list (ideal sensing, when slots_cover holds)
+    changes exactly the references the filter over its own CSR list changes, to the bit."""
+    from usvswarm.guidance.verlet import I_NF, neighbour_state, verlet_build
+    from usvswarm.params.guidance import SwarmParams
+    from usvswarm.sensing import stage
+
+    g = np.random.default_rng(seed)
+    side = 6.0 * math.sqrt(n)
+    meas = g.uniform(0, side, (n, 2))
+    vel = g.normal(0, 0.15, (n, 2)) + [0.8, 0.1]
+    act = g.uniform(size=n) > 0.1
+    sw = SwarmParams(visibility_m=20.0).as_array()
+    bp = BarrierParams(range_m=12.0).as_array(0.0)
+    gpos = meas + predict * vel
+    nb = verlet_build(gpos, act, sw, neighbour_state(n, 16))
+    if not stage.slots_cover(vel, act, 20.0, predict, bp):
+        return
+    sref = g.uniform(0.2, 1.5, n)
+    href = g.uniform(-math.pi, math.pi, n)
+    cur = np.array([[0.1, -0.05]])
+    out = []
+    for slots in (True, False):
+        s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
+        if slots:
+            stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[5],
+                                      nb[6], nb[9][I_NF], bp, sw, s, h, acted)
+        else:
+            off, idx = neighbours.csr_within(meas, 15.0)
+            e2, e1, eb = np.empty((0, 2)), np.empty(0), np.empty(0, bool)
+            stage.barrier_stage(meas, vel, act, 0.8, 0.1, cur, True, off, idx, e2, e2, e1, eb,
+                                eb, True, SensingParams().as_array(), bp, sw,
+                                np.empty((idx.size, 4)), np.empty((idx.size, 2)), s, h, acted)
+        out.append((s, h, acted))
+    assert np.array_equal(out[0][2], out[1][2])
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

@@ -63,7 +63,7 @@ from usvswarm.params.guidance import (
     SW_SPEED_MAX,
     SW_SPEED_MIN,
     VT_COMPENSATE,
-    VT_NPARAMS,
+    VT_COURSE,
     VT_SPEED,
 )
 
@@ -108,6 +108,14 @@ def interaction_sum_kernel(positions, active, swarm_params, out):
 
 
 @numba.njit(cache=True, inline="always")
+def held_course(vt_params, psi_star):
+    """The course of u^g (Eq. 12): the one held for COLREGs (``VT_COURSE``, set by
+    :mod:`usvswarm.sim.traffic_hooks`) if finite, else psi* of Eq. (10)."""
+    c = vt_params[VT_COURSE]
+    return c if math.isfinite(c) else psi_star
+
+
+@numba.njit(cache=True, inline="always")
 def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m, path_x,
                              path_y, path_psi, land_index, resolution_m, current_en, vt_params,
                              swarm_params, nb, s_given):
@@ -149,9 +157,7 @@ def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_
         ugx = 0.0
         ugy = 0.0
     else:
-        psi_g = psi_star
-        if vt_params.shape[0] > VT_NPARAMS and math.isfinite(vt_params[VT_NPARAMS]):
-            psi_g = vt_params[VT_NPARAMS]  # course held for COLREGs (usvswarm.sim.traffic_hooks)
+        psi_g = held_course(vt_params, psi_star)
         ugx = u_star * math.cos(psi_g)  # Eq. (12)
         ugy = u_star * math.sin(psi_g)
     # aggregation, Eqs. (13)-(17), saturated by Eq. (16)

@@ -58,9 +58,11 @@ import math
 import numba
 import numpy as np
 
-from usvswarm.guidance.cell_list import _build_cells, _sparse_row_range, interaction_sum_cell_list
+from usvswarm.guidance.cell_list import interaction_sum_cell_list
 from usvswarm.guidance.interaction import _FASTMATH, _coincident_term
 from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_ETA, SW_SKIN, SW_VISIBILITY
+from usvswarm.sensing.neighbours import build_cells as _build_cells
+from usvswarm.sensing.neighbours import row_range as _row_range
 
 # indices of the state's info array
 I_BUILT_CAP = 0  #: capacity of the nbr array the current list lives in (-1: no list)
@@ -124,13 +126,6 @@ def _fill_span(k, xi, yi, lo, hi, xs, ys, act_s, want_active, rc2, nbr, p):
         nbr[p] = m
         p += keep
     return p
-
-
-@numba.njit(cache=True, inline="always")
-def _row_range(row, c0, c1, ncx, start, sorted_keys, dense):
-    if dense:
-        return start[row * ncx + c0], start[row * ncx + c1 + 1]
-    return _sparse_row_range(row, c0, c1, ncx, sorted_keys)
 
 
 @numba.njit(cache=True, inline="always")
@@ -203,6 +198,13 @@ def verlet_build(positions, active, swarm_params, nb):
     fpar[0] = r
     fpar[1] = skin
     return ref, act_ref, perm, ptr, pmid, pend, nbr, xs, ys, info, fpar
+
+
+@numba.njit(cache=True, inline="always")
+def verlet_in_use(nb, n):
+    """True if ``nb`` holds a list for ``n`` vehicles that the last sum used (not in a
+    fall-back, not stale): valid for the positions of that step."""
+    return n > 0 and nb[0].shape[0] == n and nb[9][I_BUILT_CAP] == nb[6].shape[0]
 
 
 @numba.njit(cache=True, inline="always")

@@ -103,6 +103,8 @@ def compute_metrics(
     }
     if N > 1:
         out["final_mean_nn_spacing_m"] = float(np.mean(nn[-1]))
+    if result.barrier_active is not None:  # safety = "barrier": how often the filter acted
+        out["barrier_active_fraction"] = float(np.mean(result.barrier_active))
     if grid is not None:
         flat = pos.reshape(-1, 2)
         clearance = min_shore_distance(flat, grid)

@@ -29,7 +29,10 @@ VT_SPEED = 3
 VT_SDOT_MAX_FACTOR = 4
 VT_COMPENSATE = 5
 VT_CAPTURE = 6
-VT_NPARAMS = 7
+#: the course of u^g held for COLREGs (rad; NaN: psi* of Eq. (10)), set per chunk by
+#: :mod:`usvswarm.sim.traffic_hooks`
+VT_COURSE = 7
+VT_NPARAMS = 8
 
 # indices of SwarmParams.as_array()
 SW_ALPHA = 0
@@ -101,7 +104,8 @@ class VirtualTargetParams:
             raise GuidanceError(f"VirtualTargetParams.psi_a_rad must be in (0, pi/2], got {p!r}")
 
     def as_array(self) -> np.ndarray:
-        """float64 (7,) array for the numba kernels (indices ``VT_*``)."""
+        """float64 (VT_NPARAMS,) array for the numba kernels (indices ``VT_*``); the held
+        course ``VT_COURSE`` is NaN (none: Eq. (10))."""
         a = np.empty(VT_NPARAMS)
         a[VT_K_RHO] = self.k_rho
         a[VT_K_NU] = self.k_nu
@@ -110,6 +114,7 @@ class VirtualTargetParams:
         a[VT_SDOT_MAX_FACTOR] = self.sdot_max_factor
         a[VT_COMPENSATE] = 1.0 if self.compensate_current else 0.0
         a[VT_CAPTURE] = self.capture_radius_m
+        a[VT_COURSE] = math.nan
         return a
 
     def to_dict(self) -> dict:

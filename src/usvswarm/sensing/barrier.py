@@ -42,68 +42,63 @@ from usvswarm.params.sensing import (
 )
 
 
-@numba.njit(cache=True, inline="always")
-def _neighbour(e, meas, vel, active, index, p_pos, p_vel, p_age, p_ok, p_act, direct):
-    """(ok, q_x, q_y, u_x, u_y, age, active) of candidate e: what i knows of neighbour j."""
-    if direct:
-        j = index[e]
-        return True, meas[j, 0], meas[j, 1], vel[j, 0], vel[j, 1], 0.0, active[j]
-    return p_ok[e], p_pos[e, 0], p_pos[e, 1], p_vel[e, 0], p_vel[e, 1], p_age[e], p_act[e]
-
-
-@numba.njit(cache=True, inline="always")
-def _half_plane(i, j, meas, vel, qx, qy, ux, uy, age, act, ugx, ugy, lag, gain, base, dv,
+@numba.njit(cache=True)
+def _half_plane(rx, ry, wx, wy, ux, uy, age, act, tie, ugx, ugy, lag, gain, base, dv,
                 dead_reckoning):
-    """(n_x, n_y, b) of the half-plane n . v >= b of vehicle i against neighbour j."""
-    rx = meas[i, 0] - qx
-    ry = meas[i, 1] - qy
-    wx = vel[i, 0] - ux
-    wy = vel[i, 1] - uy
+    """(n_x, n_y, b) of the half-plane n . v >= b of a vehicle against one neighbour.
+
+    ``r = (rx, ry)`` = p_i - p^_j and ``w`` = v_i - v^_j (measured), ``u`` = v^_j, ``age``
+    and ``act`` what is known of j; ``tie`` (+1 if i < j else -1) orients n for coincident
+    predicted positions.
+    """
     rx += lag * wx
     ry += lag * wy
     d = math.sqrt(rx * rx + ry * ry)
-    if d > 1e-9:
-        nx = rx / d
-        ny = ry / d
-    else:
-        nx = 1.0 if i < j else -1.0
-        ny = 0.0
+    apart = d > 1e-9
+    dd = d if apart else 1.0
+    nx = rx / dd if apart else tie
+    ny = ry / dd if apart else 0.0
     closing = max(0.0, -(nx * wx + ny * wy))
     drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
     h = d - (base + closing * lag + age * drift)
-    if act:
-        b = nx * ugx + ny * ugy - 0.5 * gain * h
-    else:
-        b = nx * ux + ny * uy - gain * h
-    return nx, ny, b
+    b_shared = nx * ugx + ny * ugy - 0.5 * gain * h
+    b_whole = nx * ux + ny * uy - gain * h
+    return nx, ny, b_shared if act else b_whole
 
 
 @numba.njit(cache=True, inline="always")
-def constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age, p_ok,
+def barrier_terms(barrier):
+    """(range^2, lag, gain, base margin collision + z sigma, velocity uncertainty)."""
+    return (barrier[BR_RANGE] ** 2, barrier[BR_LAG], barrier[BR_GAIN],
+            barrier[BR_COLLISION] + barrier[BR_Z] * barrier[BR_SIGMA], barrier[BR_DV])
+
+
+@numba.njit(cache=True, inline="always")
+def constraints(i, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age, p_ok,
                 p_act, direct, dead_reckoning, barrier, cn):
-    """Half-planes n . v >= b of vehicle i into ``cn[e] = (n_x, n_y, b, on)``; count on.
+    """Half-planes n . v >= b of vehicle i against its candidates ``index[lo:hi]`` into
+    ``cn[e] = (n_x, n_y, b, on)``; returns how many are on.
 
     ``direct``: ideal sensing, neighbour j is where it measures itself (``meas[j]``,
     ``vel[j]``, ``active[j]``, age 0) and the ``p_*`` arrays are not read.
     """
-    rng2 = barrier[BR_RANGE] ** 2
-    lag = barrier[BR_LAG]
-    gain = barrier[BR_GAIN]
-    base = barrier[BR_COLLISION] + barrier[BR_Z] * barrier[BR_SIGMA]
-    dv = barrier[BR_DV]
+    rng2, lag, gain, base, dv = barrier_terms(barrier)
     m = 0
-    for e in range(offsets[i], offsets[i + 1]):
+    for e in range(lo, hi):
         cn[e, 3] = 0.0
-        ok, qx, qy, ux, uy, age, act = _neighbour(e, meas, vel, active, index, p_pos, p_vel,
-                                                  p_age, p_ok, p_act, direct)
-        if not ok:
-            continue
+        j = index[e]
+        if direct:
+            ok, qx, qy, ux, uy, age, act = True, meas[j, 0], meas[j, 1], vel[j, 0], vel[j, 1], 0.0, active[j]
+        else:
+            ok, qx, qy, ux, uy = p_ok[e], p_pos[e, 0], p_pos[e, 1], p_vel[e, 0], p_vel[e, 1]
+            age, act = p_age[e], p_act[e]
         rx = meas[i, 0] - qx
         ry = meas[i, 1] - qy
-        if rx * rx + ry * ry > rng2:
+        if not ok or rx * rx + ry * ry > rng2:
             continue
-        nx, ny, b = _half_plane(i, index[e], meas, vel, qx, qy, ux, uy, age, act, ugx, ugy,
-                                lag, gain, base, dv, dead_reckoning)
+        nx, ny, b = _half_plane(rx, ry, vel[i, 0] - ux, vel[i, 1] - uy, ux, uy, age, act,
+                                1.0 if i < j else -1.0, ugx, ugy, lag, gain, base, dv,
+                                dead_reckoning)
         cn[e, 0] = nx
         cn[e, 1] = ny
         cn[e, 2] = b
@@ -112,69 +107,123 @@ def constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_
     return m
 
 
-#: Relative slack of :func:`violated`'s sufficient test (a pair within it is computed).
-_SLACK = 1e-6
+#: tolerance of the screen :func:`_maybe_broken` (relative to the pair's d^2 + 1)
+SCREEN_TOL = 1e-9
 
 
 @numba.njit(cache=True, inline="always")
-def violated(i, vx, vy, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age,
-             p_ok, p_act, direct, dead_reckoning, barrier):
-    """True if the reference (vx, vy) of vehicle i breaks one of its half-planes (exactly
-    the test :func:`project` starts with, on the half-planes of :func:`constraints`), with
-    nothing written: most vehicles, most steps, need no filtering.
-
-    A pair is computed only if a sufficient test does not already clear it: against an
-    active neighbour, n . (u^g - v) <= |u^g - v| =: a, and h >= |r| - 2 lag |w| - base -
-    age drift (|r + lag w| >= |r| - lag |w|, closing <= |w|), so the half-plane holds if
-    |r| >= 2 a / gain + base + age drift + 2 lag |w|; with |w| <= 1/4 + |w|^2 (m/s) the
-    test needs no square root. It is widened by ``_SLACK`` so that rounding never clears a
-    pair the exact test would not.
+def _maybe_broken(rx, ry, wx, wy, ux, uy, age, act, vx, vy, ugx, ugy, rng2, lag, gain, base,
+                  drift):
+    """True if the half-plane of :func:`_half_plane` may be broken by v (the pair within
+    range): its test n . v < b multiplied by d = |r + lag w| > 0, so one square root and no
+    division, widened by ``SCREEN_TOL`` so that rounding never clears a broken one; a pair
+    at d ~ 0 is always screened in. Scalar arguments only: the screening loops vectorise.
     """
-    rng2 = barrier[BR_RANGE] ** 2
-    lag = barrier[BR_LAG]
-    gain = barrier[BR_GAIN]
-    base = barrier[BR_COLLISION] + barrier[BR_Z] * barrier[BR_SIGMA]
-    dv = barrier[BR_DV]
-    ax = ugx - vx
-    ay = ugy - vy
-    a = math.sqrt(ax * ax + ay * ay)
-    clear0 = (2.0 * a / gain + base + 0.5 * lag) * (1.0 + _SLACK) + _SLACK
-    lag2 = 2.0 * lag * (1.0 + _SLACK)
+    in_range = rx * rx + ry * ry <= rng2
+    rx += lag * wx
+    ry += lag * wy
+    d2 = rx * rx + ry * ry
+    d = math.sqrt(d2)
+    hd = d2 - (base + age * drift) * d - lag * max(0.0, -(rx * wx + ry * wy))  # h d
+    lhs_shared = rx * (vx - ugx) + ry * (vy - ugy)
+    lhs_whole = rx * (vx - ux) + ry * (vy - uy)
+    lhs = lhs_shared if act else lhs_whole
+    rhs = -0.5 * gain * hd if act else -gain * hd
+    return in_range & ((d2 < 1e-18) | (lhs < rhs + SCREEN_TOL * (d2 + 1.0)))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _screen_direct(i, vx, vy, lo, hi, index, meas, vel, active, ugx, ugy, rng2, lag, gain,
+                   base):
+    """How many half-planes of vehicle i (candidates ``index[lo:hi]``, ideal sensing) the
+    reference (vx, vy) may break (:func:`_maybe_broken`)."""
     mx = meas[i, 0]
     my = meas[i, 1]
     vix = vel[i, 0]
     viy = vel[i, 1]
-    for e in range(offsets[i], offsets[i + 1]):
-        ok, qx, qy, ux, uy, age, act = _neighbour(e, meas, vel, active, index, p_pos, p_vel,
-                                                  p_age, p_ok, p_act, direct)
-        if not ok:
-            continue
-        rx = mx - qx
-        ry = my - qy
-        r2 = rx * rx + ry * ry
-        if r2 > rng2:
-            continue
-        if act:
-            wx = vix - ux
-            wy = viy - uy
-            clear = clear0 + lag2 * (wx * wx + wy * wy)
-            if age > 0.0:
-                drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
-                clear += age * drift * (1.0 + _SLACK)
-            if r2 >= clear * clear:
-                continue
-        nx, ny, b = _half_plane(i, index[e], meas, vel, qx, qy, ux, uy, age, act, ugx, ugy,
-                                lag, gain, base, dv, dead_reckoning)
-        if nx * vx + ny * vy < b:
-            return True
-    return False
+    c = 0
+    for e in range(lo, hi):
+        j = index[e]
+        ux = vel[j, 0]
+        uy = vel[j, 1]
+        c += _maybe_broken(mx - meas[j, 0], my - meas[j, 1], vix - ux, viy - uy, ux, uy, 0.0,
+                           active[j], vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
+    return c
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _screen_perceived(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy,
+                      rng2, lag, gain, base, dv, dead_reckoning):
+    """:func:`_screen_direct` over what vehicle i perceives of its candidates (``p_*``)."""
+    mx = meas[i, 0]
+    my = meas[i, 1]
+    vix = vel[i, 0]
+    viy = vel[i, 1]
+    c = 0
+    for e in range(lo, hi):
+        ux = p_vel[e, 0]
+        uy = p_vel[e, 1]
+        drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
+        c += p_ok[e] & _maybe_broken(mx - p_pos[e, 0], my - p_pos[e, 1], vix - ux, viy - uy,
+                                     ux, uy, p_age[e], p_act[e], vx, vy, ugx, ugy, rng2, lag,
+                                     gain, base, drift)
+    return c
 
 
 @numba.njit(cache=True, inline="always")
-def project(i, vx, vy, offsets, cn, corr, iterations):
-    """Dykstra's projection of (vx, vy) on {v : n_e . v >= b_e, e on}; unchanged if inside."""
-    lo = offsets[i]
-    hi = offsets[i + 1]
+def _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, lag, gain,
+                  base):
+    mx = st[k, 0]
+    my = st[k, 1]
+    vix = st[k, 2]
+    viy = st[k, 3]
+    c = 0
+    for q in range(lo, hi):
+        m = nbr[q]
+        ux = st[m, 2]
+        uy = st[m, 3]
+        act = True if all_active else acts[m]
+        c += _maybe_broken(mx - st[m, 0], my - st[m, 1], vix - ux, viy - uy, ux, uy, 0.0, act,
+                           vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
+    return c
+
+
+@numba.njit(cache=True, error_model="numpy")
+def screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, lag, gain,
+                 base):
+    """:func:`_screen_direct` for the vehicle in slot k of a slot-ordered candidate list
+    (``nbr[lo:hi]`` slots; ``st`` (slots, 4) = measured x, y, v_x, v_y and ``acts`` the
+    activity by slot, one cache line per candidate; ``all_active``: no lost vehicle, so
+    ``acts`` is not read): the guidance's Verlet list, read by the filter with ideal
+    sensing."""
+    if all_active:
+        return _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, True, ugx, ugy, rng2, lag, gain,
+                             base)
+    return _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, False, ugx, ugy, rng2, lag, gain,
+                         base)
+
+
+@numba.njit(cache=True, inline="always")
+def violated(i, vx, vy, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age, p_ok,
+             p_act, direct, dead_reckoning, barrier):
+    """True if the reference (vx, vy) of vehicle i may break one of its half-planes (those
+    of :func:`constraints` over ``index[lo:hi]``; to rounding, see :func:`_maybe_broken`),
+    with nothing written: most vehicles, most steps, need no filtering, and this screen is
+    one vectorised pass over the candidates; :func:`project` then tests exactly."""
+    rng2, lag, gain, base, dv = barrier_terms(barrier)
+    if direct:
+        c = _screen_direct(i, vx, vy, lo, hi, index, meas, vel, active, ugx, ugy, rng2, lag,
+                           gain, base)
+    else:
+        c = _screen_perceived(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act,
+                              ugx, ugy, rng2, lag, gain, base, dv, dead_reckoning)
+    return c > 0
+
+
+@numba.njit(cache=True, inline="always")
+def project(vx, vy, lo, hi, cn, corr, iterations):
+    """Dykstra's projection of (vx, vy) on {v : n_e . v >= b_e, e in [lo, hi) on}; unchanged
+    (and False) if inside."""
     inside = True
     for e in range(lo, hi):
         if cn[e, 3] != 0.0 and cn[e, 0] * vx + cn[e, 1] * vy < cn[e, 2]:

@@ -1,10 +1,10 @@
-"""Candidate neighbour lists in CSR form (offsets, indices), built from a cell list.
+"""Neighbour search primitives shared by guidance and sensing: square bins and CSR lists.
 
-``csr_within(positions, radius_m)`` lists, for every vehicle i, every j != i with
-||x_i - x_j|| <= radius_m, in increasing j (a deterministic order, so sums over the list
-do not depend on threads). O(N K): vehicles are counting-sorted into square bins of side
-``radius_m`` and each scans its 3 x 3 bins; a widely spread swarm (more bins than
-max(4 N, 4096)) falls back to a sort by bin key with binary search.
+:func:`build_cells` counting-sorts the vehicles into row-major square bins (the cell list
+and Verlet list of :mod:`usvswarm.guidance` scan a vehicle's 3 x 3 bins with
+:func:`row_range`). ``csr_within(positions, radius_m)`` lists, for every vehicle i, every
+j != i with ||x_i - x_j|| <= radius_m, in increasing j (a deterministic order, so sums
+over the list do not depend on threads), from bins of side ``radius_m``: O(N K).
 """
 
 from __future__ import annotations
@@ -16,73 +16,127 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def _bins(positions, cell_m):
+def build_cells(positions, cell_m):
+    """Counting sort of the finite vehicles into row-major square bins of side ``cell_m``.
+
+    Returns (perm, xs, ys, cx, cy, ncx, ncy, start, sorted_keys, dense): ``perm[k]`` is the
+    vehicle at sorted slot k; ``start`` (ncells + 1) indexes the slots of each bin when
+    ``dense``; otherwise (bins > max(4 N, 4096), widely spread swarm) the slots are sorted by
+    key and bin ranges are found by binary search in ``sorted_keys``.
+    """
     n = positions.shape[0]
     xmin = np.inf
     ymin = np.inf
     xmax = -np.inf
     ymax = -np.inf
+    nf = 0
     for i in range(n):
         x = positions[i, 0]
         y = positions[i, 1]
         if math.isfinite(x) and math.isfinite(y):
+            nf += 1
             xmin = min(xmin, x)
             xmax = max(xmax, x)
             ymin = min(ymin, y)
             ymax = max(ymax, y)
-    if not math.isfinite(xmin):
-        xmin = ymin = xmax = ymax = 0.0
+    if nf == 0:
+        xmin = 0.0
+        ymin = 0.0
+        xmax = 0.0
+        ymax = 0.0
     ncx = int((xmax - xmin) / cell_m) + 1
     ncy = int((ymax - ymin) / cell_m) + 1
-    cx = np.full(n, -1, np.int64)
-    cy = np.full(n, -1, np.int64)
-    keys = np.full(n, -1, np.int64)
+    ncells = ncx * ncy
+    dense = ncells <= max(4 * n, 4096)
+    keys = np.empty(n, np.int64)
+    ccx = np.empty(n, np.int64)
+    ccy = np.empty(n, np.int64)
     for i in range(n):
         x = positions[i, 0]
         y = positions[i, 1]
         if math.isfinite(x) and math.isfinite(y):
             a = min(int((x - xmin) / cell_m), ncx - 1)
             b = min(int((y - ymin) / cell_m), ncy - 1)
-            cx[i] = a
-            cy[i] = b
+            ccx[i] = a
+            ccy[i] = b
             keys[i] = b * ncx + a
-    order = np.argsort(keys, kind="mergesort")  # stable: slots in increasing vehicle id
-    first = 0
-    while first < n and keys[order[first]] < 0:
-        first += 1
-    perm = order[first:].copy()
-    skeys = keys[perm]
-    return perm, skeys, cx, cy, ncx, ncy
+        else:
+            ccx[i] = -1
+            ccy[i] = -1
+            keys[i] = -1
+    perm = np.empty(nf, np.int64)
+    if dense:
+        start = np.zeros(ncells + 1, np.int64)
+        for i in range(n):
+            if keys[i] >= 0:
+                start[keys[i] + 1] += 1
+        for c in range(ncells):
+            start[c + 1] += start[c]
+        fill = start[:-1].copy()
+        for i in range(n):
+            k = keys[i]
+            if k >= 0:
+                perm[fill[k]] = i
+                fill[k] += 1
+        sorted_keys = np.empty(0, np.int64)
+    else:
+        start = np.zeros(1, np.int64)
+        order = np.argsort(keys, kind="mergesort")  # stable: deterministic slot order
+        m = 0
+        for t in range(n):
+            i = order[t]
+            if keys[i] >= 0:
+                perm[m] = i
+                m += 1
+        sorted_keys = np.empty(nf, np.int64)
+        for k in range(nf):
+            sorted_keys[k] = keys[perm[k]]
+    xs = np.empty(nf)
+    ys = np.empty(nf)
+    cxs = np.empty(nf, np.int64)
+    cys = np.empty(nf, np.int64)
+    for k in range(nf):
+        i = perm[k]
+        xs[k] = positions[i, 0]
+        ys[k] = positions[i, 1]
+        cxs[k] = ccx[i]
+        cys[k] = ccy[i]
+    return perm, xs, ys, cxs, cys, ncx, ncy, start, sorted_keys, dense
 
 
 @numba.njit(cache=True)
-def _row(skeys, row, c0, c1, ncx):
-    lo = np.searchsorted(skeys, row * ncx + c0, side="left")
-    hi = np.searchsorted(skeys, row * ncx + c1, side="right")
+def sparse_row_range(row, c0, c1, ncx, sorted_keys):
+    """Slots [lo, hi) of bins (c0..c1, row) by binary search (sparse layout)."""
+    lo = np.searchsorted(sorted_keys, row * ncx + c0, side="left")
+    hi = np.searchsorted(sorted_keys, row * ncx + c1, side="right")
     return lo, hi
 
 
+@numba.njit(cache=True, inline="always")
+def row_range(row, c0, c1, ncx, start, sorted_keys, dense):
+    """Slots [lo, hi) of bins (c0..c1, row): from the bin table (dense) or by binary search."""
+    if dense:
+        return start[row * ncx + c0], start[row * ncx + c1 + 1]
+    return sparse_row_range(row, c0, c1, ncx, sorted_keys)
+
+
 @numba.njit(cache=True)
-def _scan(i, positions, perm, skeys, cx, cy, ncx, ncy, r2, out, start):
-    """Count (out is None-like: start < 0) or write the neighbours of i; returns the count."""
-    if cx[i] < 0:
-        return 0
-    xi = positions[i, 0]
-    yi = positions[i, 1]
-    c0 = max(cx[i] - 1, 0)
-    c1 = min(cx[i] + 1, ncx - 1)
+def _scan(k, perm, xs, ys, cxs, cys, ncx, ncy, start, sorted_keys, dense, r2, out, at):
+    """Neighbours of the vehicle in slot k within sqrt(r2): their count, and (at >= 0) their
+    vehicle indices written to ``out[at:]``."""
+    xi = xs[k]
+    yi = ys[k]
+    c0 = max(cxs[k] - 1, 0)
+    c1 = min(cxs[k] + 1, ncx - 1)
     m = 0
-    for row in range(max(cy[i] - 1, 0), min(cy[i] + 1, ncy - 1) + 1):
-        lo, hi = _row(skeys, row, c0, c1, ncx)
-        for k in range(lo, hi):
-            j = perm[k]
-            if j == i:
-                continue
-            dx = positions[j, 0] - xi
-            dy = positions[j, 1] - yi
-            if dx * dx + dy * dy <= r2:
-                if start >= 0:
-                    out[start + m] = j
+    for row in range(max(cys[k] - 1, 0), min(cys[k] + 1, ncy - 1) + 1):
+        lo, hi = row_range(row, c0, c1, ncx, start, sorted_keys, dense)
+        for q in range(lo, hi):
+            dx = xs[q] - xi
+            dy = ys[q] - yi
+            if q != k and dx * dx + dy * dy <= r2:
+                if at >= 0:
+                    out[at + m] = perm[q]
                 m += 1
     return m
 
@@ -92,17 +146,22 @@ def csr_within(positions, radius_m):
     """(offsets (N+1,) int64, index (nnz,) int64): neighbours j of i within radius_m, j
     sorted ascending within each row. Non-finite positions have no neighbours."""
     n = positions.shape[0]
-    perm, skeys, cx, cy, ncx, ncy = _bins(positions, max(radius_m, 1e-9))
+    perm, xs, ys, cxs, cys, ncx, ncy, start, sorted_keys, dense = build_cells(
+        positions, max(radius_m, 1e-9))
     r2 = radius_m * radius_m
+    nf = perm.shape[0]
     counts = np.zeros(n, np.int64)
     dummy = np.empty(0, np.int64)
-    for i in range(n):
-        counts[i] = _scan(i, positions, perm, skeys, cx, cy, ncx, ncy, r2, dummy, -1)
+    for k in range(nf):
+        counts[perm[k]] = _scan(k, perm, xs, ys, cxs, cys, ncx, ncy, start, sorted_keys, dense,
+                                r2, dummy, -1)
     offsets = np.zeros(n + 1, np.int64)
     for i in range(n):
         offsets[i + 1] = offsets[i] + counts[i]
     index = np.empty(offsets[n], np.int64)
-    for i in range(n):
-        _scan(i, positions, perm, skeys, cx, cy, ncx, ncy, r2, index, offsets[i])
+    for k in range(nf):
+        i = perm[k]
+        _scan(k, perm, xs, ys, cxs, cys, ncx, ncy, start, sorted_keys, dense, r2, index,
+              offsets[i])
         index[offsets[i]:offsets[i + 1]].sort()
     return offsets, index

@@ -1,9 +1,10 @@
 """The sensing and safety stages of one simulation step (called from the engine's kernel).
 
-:func:`perceive_stage` (before guidance): keeps the candidate neighbour list (CSR, on true
-positions, radius + skin, rebuilt when a vehicle has moved more than skin / 2 since the
-last build: a Verlet list), lets every vehicle broadcast, and fills what each vehicle
-perceives of each candidate; with non-ideal sensing it also sums Eqs. (13)-(17) over the
+:func:`candidate_list` keeps the candidate neighbour list (CSR, on true positions, radius +
+skin, rebuilt when a vehicle has moved more than skin / 2 relative to the swarm's mean
+displacement since the last build: a Verlet list). :func:`perceive_stage` (before
+guidance) lets every vehicle broadcast and fills what each vehicle perceives of each
+candidate; with non-ideal sensing it also sums Eqs. (13)-(17) over the
 perceived neighbours. :func:`barrier_stage` (after guidance): the barrier filter on each
 vehicle's velocity reference, then speed and heading references again.
 
@@ -18,31 +19,45 @@ import numba
 import numpy as np
 
 from usvswarm.params.guidance import SW_SPEED_MAX
-from usvswarm.params.sensing import BR_ITER, SN_DEAD_RECKONING, SN_PERIOD
+from usvswarm.params.sensing import BR_ITER, BR_RANGE, SN_DEAD_RECKONING, SN_PERIOD
 from usvswarm.sensing.aggregate import aggregate_perceived
-from usvswarm.sensing.barrier import constraints, project, violated
+from usvswarm.sensing.barrier import barrier_terms, constraints, project, screen_slots, violated
 from usvswarm.sensing.comm import RING, broadcast, perceive
 from usvswarm.sensing.neighbours import csr_within
 
-#: Verlet skin of the candidate list (m): rebuilt when a vehicle moved skin / 2
-SKIN_M = 6.0
+#: Verlet skin of the candidate list (m): rebuilt when a vehicle moved skin / 2 relative to
+#: the swarm's mean displacement
+SKIN_M = 3.0
 # flags
 F_PERCEIVE, F_BARRIER, F_COMM, F_NFLAGS = 0, 1, 2, 3
 
 
 def workspace(n: int, comm_state=None):
-    """Engine-owned arrays: (ref_pos (N,2), built (1,) bool, ring, count, next_send)."""
+    """Engine-owned arrays: (ref_pos (N,2), built (1,) bool, ring, count, next_send,
+    barrier_acted (N,) bool: the filter changed the reference since the last record)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
-    return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt)
+    return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
+            np.zeros(n, np.bool_))
 
 
 @numba.njit(cache=True)
 def _moved(true_pos, ref_pos, half_skin2):
-    for i in range(true_pos.shape[0]):
-        dx = true_pos[i, 0] - ref_pos[i, 0]
-        dy = true_pos[i, 1] - ref_pos[i, 1]
+    """True if some vehicle moved more than the half skin relative to the swarm's mean
+    displacement since the last build (a common shift changes no distance; the rule of
+    :mod:`usvswarm.guidance.verlet`), or a position is not finite."""
+    n = true_pos.shape[0]
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        mx += true_pos[i, 0] - ref_pos[i, 0]
+        my += true_pos[i, 1] - ref_pos[i, 1]
+    mx /= max(n, 1)
+    my /= max(n, 1)
+    for i in range(n):
+        dx = true_pos[i, 0] - ref_pos[i, 0] - mx
+        dy = true_pos[i, 1] - ref_pos[i, 1] - my
         if not (dx * dx + dy * dy <= half_skin2):
             return True
     return False
@@ -50,8 +65,13 @@ def _moved(true_pos, ref_pos, half_skin2):
 
 @numba.njit(cache=True)
 def candidate_list(true_pos, radius_m, ref_pos, built, offsets, index):
-    """The CSR candidate list, rebuilt if needed (returns (offsets, index, rebuilt))."""
-    if built[0] and not _moved(true_pos, ref_pos, (0.5 * SKIN_M) ** 2):
+    """The CSR candidate list, rebuilt if needed (returns (offsets, index, rebuilt)).
+
+    Candidates are the vehicles within ``radius_m + SKIN_M`` at the build; while no
+    vehicle has moved more than ``SKIN_M / 2`` relative to the mean displacement, every
+    pair within ``radius_m`` is among them.
+    """
+    if built[0] and not _moved(true_pos, ref_pos, (0.5 * SKIN_M * (1.0 - 1e-6)) ** 2):
         return offsets, index, False
     offsets, index = csr_within(true_pos, radius_m + SKIN_M)
     for i in range(true_pos.shape[0]):
@@ -59,6 +79,30 @@ def candidate_list(true_pos, radius_m, ref_pos, built, offsets, index):
         ref_pos[i, 1] = true_pos[i, 1]
     built[0] = True
     return offsets, index, True
+
+
+@numba.njit(cache=True)
+def no_lists(n):
+    """Empty candidate lists: (offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr)."""
+    return (np.zeros(n + 1, np.int64), np.empty(0, np.int64), np.empty((0, 2)),
+            np.empty((0, 2)), np.empty(0), np.empty(0, np.bool_), np.empty(0, np.bool_),
+            np.empty((0, 4)), np.empty((0, 2)))
+
+
+@numba.njit(cache=True)
+def staged_lists(true_pos, radius_m, ws, perceiving, lists):
+    """The candidate list (:func:`candidate_list`) and the arrays sized by it: what each
+    vehicle perceives of each candidate (``perceiving``; else empty) and the filter's
+    constraint rows; ``lists`` as :func:`no_lists`, returned unchanged if not rebuilt."""
+    offsets, index, rebuilt = candidate_list(true_pos, radius_m, ws[0], ws[1], lists[0],
+                                             lists[1])
+    if not rebuilt:
+        return lists
+    ne = index.shape[0]
+    np_ = ne if perceiving else 0
+    return (offsets, index, np.empty((np_, 2)), np.empty((np_, 2)), np.empty(np_),
+            np.empty(np_, np.bool_), np.empty(np_, np.bool_), np.empty((ne, 4)),
+            np.empty((ne, 2)))
 
 
 @numba.njit(cache=True, inline="always")
@@ -78,45 +122,166 @@ def perceive_stage(t, seed, true_pos, meas, vel, active, flags, sensing, swarm_p
 
 
 @numba.njit(cache=True, inline="always")
+def _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp):
+    """(v_x, v_y, c_x, c_y): vehicle i's reference as a ground velocity and the current
+    added to it (when guidance compensates the current)."""
+    cx = cur[i * stride, 0] if comp else 0.0
+    cy = cur[i * stride, 1] if comp else 0.0
+    vx = speed_ref[i] * math.cos(heading_ref[i]) + cx
+    vy = speed_ref[i] * math.sin(heading_ref[i]) + cy
+    return vx, vy, cx, cy
+
+
+@numba.njit(cache=True, inline="always")
+def _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel,
+                p_age, p_ok, p_act, direct, dr, barrier, vmax, cn, corr, speed_ref,
+                heading_ref):
+    """Project vehicle i's reference on its half-planes (candidates ``index[lo:hi]``,
+    constraint rows ``cn[lo:hi]``) and rewrite its speed and heading; True if it changed."""
+    m = constraints(i, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age, p_ok,
+                    p_act, direct, dr, barrier, cn)
+    if m == 0:
+        return False
+    fx, fy, changed = project(vx, vy, lo, hi, cn, corr, int(barrier[BR_ITER]))
+    if not changed:
+        return False
+    wx = fx - cx
+    wy = fy - cy
+    sp = math.sqrt(wx * wx + wy * wy)
+    if sp > 1e-9:
+        heading_ref[i] = math.atan2(wy, wx)
+    speed_ref[i] = min(sp, vmax)
+    return True
+
+
+@numba.njit(cache=True, inline="always")
 def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos, p_vel, p_age,
                   p_ok, p_act, direct, sensing, barrier, swarm_params, cn, corr, speed_ref,
                   heading_ref, acted):
-    """Filter each active vehicle's velocity reference; rewrite its speed and heading.
+    """Filter each active vehicle's velocity reference over the CSR candidate list; rewrite
+    its speed and heading.
 
     The reference is rebuilt as a ground velocity (speed_ref along heading_ref, plus the
-    current when guidance compensates it), projected by :func:`project`, and turned back
-    into references (only for a vehicle whose reference breaks a half-plane,
-    :func:`~usvswarm.sensing.barrier.violated`: the others are left as they are, as
-    :func:`project` would); a filtered reference may be slower than the paper's lower bound
-    (stopping is how a USV gives way), never faster than its upper bound.
+    current when guidance compensates it), screened (:func:`~usvswarm.sensing.barrier.violated`:
+    most are left as they are, as :func:`project` would), projected and turned back into
+    references; a filtered reference may be slower than the paper's lower bound (stopping is
+    how a USV gives way), never faster than its upper bound.
     """
     dr = sensing[SN_DEAD_RECKONING] != 0.0
-    iters = int(barrier[BR_ITER])
     vmax = swarm_params[SW_SPEED_MAX]
     stride = 0 if cur.shape[0] == 1 else 1
     for i in numba.prange(meas.shape[0]):
         acted[i] = False
         if not active[i]:
             continue
-        cx = cur[i * stride, 0] if comp else 0.0
-        cy = cur[i * stride, 1] if comp else 0.0
-        vx = speed_ref[i] * math.cos(heading_ref[i]) + cx
-        vy = speed_ref[i] * math.sin(heading_ref[i]) + cy
-        # the usual case, checked without writing the half-planes: none is broken
-        if not violated(i, vx, vy, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel,
-                        p_age, p_ok, p_act, direct, dr, barrier):
+        vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
+        lo = offsets[i]
+        hi = offsets[i + 1]
+        if violated(i, vx, vy, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age,
+                    p_ok, p_act, direct, dr, barrier):
+            acted[i] = _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, active, ugx, ugy, index,
+                                   p_pos, p_vel, p_age, p_ok, p_act, direct, dr, barrier, vmax,
+                                   cn, corr, speed_ref, heading_ref)
+
+
+@numba.njit(cache=True, inline="always")
+def slots_cover(vel, active, visibility_m, predict_s, barrier):
+    """True if a Verlet list of the guidance, valid on the positions predicted ``predict_s``
+    ahead (p + predict_s v) for ``visibility_m``, lists every pair the filter must see (ideal
+    sensing: measured distance <= range). A pair left out is farther than R on the predicted
+    positions, so at least R - predict_s |v_i - v_j| >= R - 2 predict_s W apart on the
+    measured ones, W = max_i |v_i - mean v|."""
+    n = vel.shape[0]
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        mx += vel[i, 0]
+        my += vel[i, 1]
+    mx /= max(n, 1)
+    my /= max(n, 1)
+    w2 = 0.0
+    for i in range(n):
+        dx = vel[i, 0] - mx
+        dy = vel[i, 1] - my
+        w2 = max(w2, dx * dx + dy * dy)
+    reach = visibility_m - 2.0 * predict_s * math.sqrt(w2) - 1e-6
+    return reach >= barrier[BR_RANGE]
+
+
+_HALF_PI_HI = 1.5707963267948966  # pi/2 = _HALF_PI_HI + _HALF_PI_LO (Cody-Waite split)
+_HALF_PI_LO = 6.123233995736766e-17
+
+
+@numba.njit(cache=True)
+def sincos(x):
+    """(sin x, cos x) for |x| <= 4 pi to ~2e-16, branch-free (so a loop over vehicles
+    vectorises, where ``math.sin``/``math.cos`` are calls): reduction by quadrant to
+    [-pi/4, pi/4] and Taylor series to degree 15/16 (remainder < 5e-17 there)."""
+    q = np.floor(x / _HALF_PI_HI + 0.5)
+    r = (x - q * _HALF_PI_HI) - q * _HALF_PI_LO
+    r2 = r * r
+    s = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (
+        1.0 / 362880.0 + r2 * (-1.0 / 39916800.0 + r2 * (1.0 / 6227020800.0 + r2 * (
+            -1.0 / 1307674368000.0))))))))
+    c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0 + r2 * (
+        -1.0 / 3628800.0 + r2 * (1.0 / 479001600.0 + r2 * (-1.0 / 87178291200.0 + r2 * (
+            1.0 / 20922789888000.0))))))))
+    k = int(q) & 3
+    sin_x = s if k == 0 else (c if k == 1 else (-s if k == 2 else -c))
+    cos_x = c if k == 0 else (-s if k == 1 else (-c if k == 2 else s))
+    return sin_x, cos_x
+
+
+@numba.njit(cache=True, inline="always")
+def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pend, nbr, nf,
+                        barrier, swarm_params, speed_ref, heading_ref, acted):
+    """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
+    vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``), when
+    :func:`slots_cover` holds: no candidate list of its own. Measured positions,
+    velocities and activity are gathered by slot for the screen
+    (:func:`~usvswarm.sensing.barrier.screen_slots`); a vehicle it flags is filtered
+    exactly on its own candidates, as :func:`barrier_stage` would."""
+    vmax = swarm_params[SW_SPEED_MAX]
+    stride = 0 if cur.shape[0] == 1 else 1
+    rng2, lag, gain, base, _ = barrier_terms(barrier)
+    n = meas.shape[0]
+    st = np.empty((nf, 4))
+    acts = np.empty(nf, np.bool_)
+    vref = np.empty((n, 2))  # the references as ground velocities, for the screen only
+    for i in numba.prange(n):
+        sn, cs = sincos(heading_ref[i])
+        vref[i, 0] = speed_ref[i] * cs + (cur[i * stride, 0] if comp else 0.0)
+        vref[i, 1] = speed_ref[i] * sn + (cur[i * stride, 1] if comp else 0.0)
+    for k in numba.prange(nf):
+        i = perm[k]
+        st[k, 0] = meas[i, 0]
+        st[k, 1] = meas[i, 1]
+        st[k, 2] = vel[i, 0]
+        st[k, 3] = vel[i, 1]
+        acts[k] = active[i]
+    all_active = True
+    for i in range(n):
+        acted[i] = False
+        all_active &= active[i]
+    no_f = np.empty((0, 2))
+    no_a = np.empty(0)
+    no_b = np.empty(0, np.bool_)
+    for k in numba.prange(nf):
+        i = perm[k]
+        if not active[i]:
             continue
-        m = constraints(i, meas, vel, active, ugx, ugy, offsets, index, p_pos, p_vel, p_age,
-                        p_ok, p_act, direct, dr, barrier, cn)
-        if m == 0:
+        lo = ptr[k]
+        hi = pend[k]
+        if screen_slots(k, vref[i, 0], vref[i, 1], lo, hi, nbr, st, acts, all_active, ugx, ugy,
+                        rng2, lag, gain, base) == 0:
             continue
-        fx, fy, changed = project(i, vx, vy, offsets, cn, corr, iters)
-        if not changed:
-            continue
-        acted[i] = True
-        wx = fx - cx
-        wy = fy - cy
-        sp = math.sqrt(wx * wx + wy * wy)
-        if sp > 1e-9:
-            heading_ref[i] = math.atan2(wy, wx)
-        speed_ref[i] = min(sp, vmax)
+        vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
+        ids = np.empty(hi - lo, np.int64)
+        for q in range(lo, hi):
+            ids[q - lo] = perm[nbr[q]]
+        ids.sort()  # the CSR list's order: the same cyclic projection, the same numbers
+        cn = np.empty((hi - lo, 4))
+        corr = np.empty((hi - lo, 2))
+        acted[i] = _filter_one(i, vx, vy, cx, cy, 0, hi - lo, meas, vel, active, ugx, ugy, ids,
+                               no_f, no_f, no_a, no_b, no_b, True, False, barrier, vmax, cn,
+                               corr, speed_ref, heading_ref)

@@ -44,11 +44,18 @@ import numba
 import numpy as np
 
 from usvswarm.errors import SimulationError
-from usvswarm.guidance.step import guidance_step_neighbours, neighbour_state_for
+from usvswarm.guidance.step import guidance_step_neighbours, held_course, neighbour_state_for
 from usvswarm.guidance.swarm import SwarmParams, land_lookup
+from usvswarm.guidance.verlet import I_NF, verlet_in_use
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.memory import check_fits
-from usvswarm.params.guidance import SW_SPEED_MAX, SW_SPEED_MIN, VT_COMPENSATE, VT_NPARAMS, VT_SPEED
+from usvswarm.params.guidance import (
+    SW_SPEED_MAX,
+    SW_SPEED_MIN,
+    SW_VISIBILITY,
+    VT_COMPENSATE,
+    VT_SPEED,
+)
 from usvswarm.params.reference import RF_LEAD, RF_ON, RF_PREDICT, ReferenceParams
 from usvswarm.params.sensing import BarrierParams, SensingParams
 from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
@@ -57,8 +64,11 @@ from usvswarm.sensing.stage import (
     F_BARRIER,
     F_PERCEIVE,
     barrier_stage,
-    candidate_list,
+    barrier_stage_slots,
+    no_lists,
     perceive_stage,
+    slots_cover,
+    staged_lists,
 )
 from usvswarm.sim.result import SimResult
 from usvswarm.sim.setup import copy_sens as _copy_sens
@@ -105,10 +115,10 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     the vehicles, whose heading autopilot gets the shaped reference plus the feedforward
     lead ``r_d / k_p``.
     """
-    r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_k = rec
+    (r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_bar,
+     r_k) = rec
     flags, sn_p, br_p, rf_p, seed, radius, ws, ref_state = sens
     ships, ship_dom, ship_gain = traf
-    psi_g_over = vt_p.shape[0] > VT_NPARAMS and math.isfinite(vt_p[VT_NPARAMS])
     n = state.shape[0]
     in_domain = np.empty(n, np.bool_)
     vel = np.empty((n, 2))
@@ -116,24 +126,15 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     active = np.empty(n, np.bool_)
     bad = np.empty(n, np.bool_)
     length = path_ds * (px.shape[0] - 1)
-    staged = flags[F_PERCEIVE] or flags[F_BARRIER]
     shaping = rf_p[RF_ON] != 0.0
     predict = rf_p[RF_PREDICT] if shaping else 0.0
     lead = rf_p[RF_LEAD]
     gpos = np.empty((n, 2))
     cmd_h = np.empty(n)
     s_given = np.empty((n if flags[F_PERCEIVE] else 0, 2))
-    acted = np.zeros(n, np.bool_)
-    offsets = np.zeros(n + 1, np.int64)
-    index = np.empty(0, np.int64)
-    ne = 0
-    p_pos = np.empty((0, 2))
-    p_vel = np.empty((0, 2))
-    p_age = np.empty(0)
-    p_ok = np.empty(0, np.bool_)
-    p_act = np.empty(0, np.bool_)
-    cn = np.empty((0, 4))
-    corr = np.empty((0, 2))
+    acted = np.zeros(n, np.bool_)  # the barrier changed the reference, this step
+    acted_since = ws[5]  # ... at some step since the last record (kept across chunks)
+    lists = no_lists(n)  # the CSR candidate list, when sensing or the filter needs one
     ws[1][0] = False  # rebuild the candidate list at the start of every chunk
     for j in range(n_steps):
         k = k0 + j
@@ -146,19 +147,9 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
             if use_noise:
                 meas[i, 0] += noise[j, i, 0]
                 meas[i, 1] += noise[j, i, 1]
-        if staged:
-            offsets, index, rebuilt = candidate_list(state[:, 0:2], radius[0], ws[0], ws[1],
-                                                     offsets, index)
-            if rebuilt or index.shape[0] != ne:
-                ne = index.shape[0]
-                np_ = ne if flags[F_PERCEIVE] else 0
-                p_pos = np.empty((np_, 2))
-                p_vel = np.empty((np_, 2))
-                p_age = np.empty(np_)
-                p_ok = np.empty(np_, np.bool_)
-                p_act = np.empty(np_, np.bool_)
-                cn = np.empty((ne, 4))
-                corr = np.empty((ne, 2))
+        if flags[F_PERCEIVE]:
+            lists = staged_lists(state[:, 0:2], radius[0], ws, True, lists)
+            offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
             perceive_stage(t, seed[0], state[:, 0:2], meas, vel, active, flags, sn_p, sw_p, ws,
                            offsets, index, p_pos, p_vel, p_age, p_ok, p_act, s_given)
         if predict > 0.0:
@@ -175,11 +166,24 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
                                   sw_p[SW_SPEED_MIN], sw_p[SW_SPEED_MAX], sref, href, in_domain)
         if flags[F_BARRIER] and not arrived:
             u_star = vt_p[VT_SPEED]
-            psi_g = vt_p[VT_NPARAMS] if psi_g_over else psi_star  # COLREGs held course
-            barrier_stage(meas, vel, active, u_star * math.cos(psi_g),
-                          u_star * math.sin(psi_g), cur12, vt_p[VT_COMPENSATE] != 0.0,
-                          offsets, index, p_pos, p_vel, p_age, p_ok, p_act,
-                          not flags[F_PERCEIVE], sn_p, br_p, sw_p, cn, corr, sref, href, acted)
+            psi_g = held_course(vt_p, psi_star)
+            ugx = u_star * math.cos(psi_g)
+            ugy = u_star * math.sin(psi_g)
+            comp = vt_p[VT_COMPENSATE] != 0.0
+            if (not flags[F_PERCEIVE] and verlet_in_use(nb, n)
+                    and slots_cover(vel, active, sw_p[SW_VISIBILITY], predict, br_p)):
+                # ideal sensing: the guidance's Verlet list holds every pair the filter sees
+                barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3],
+                                    nb[5], nb[6], nb[9][I_NF], br_p, sw_p, sref, href, acted)
+            else:
+                if not flags[F_PERCEIVE]:
+                    lists = staged_lists(state[:, 0:2], radius[0], ws, False, lists)
+                offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
+                barrier_stage(meas, vel, active, ugx, ugy, cur12, comp, offsets, index, p_pos,
+                              p_vel, p_age, p_ok, p_act, not flags[F_PERCEIVE], sn_p, br_p,
+                              sw_p, cn, corr, sref, href, acted)
+            for i in numba.prange(n):
+                acted_since[i] |= acted[i]
         if shaping:
             shape_references(sref, href, active, ref_state, dt, rf_p)
             for i in numba.prange(n):
@@ -204,6 +208,8 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
                     r_href[m, i] = href[i]
                     r_act[m, i] = active[i]
                     r_shore[m, i] = shore[i]
+                    r_bar[m, i] = acted_since[i]
+                    acted_since[i] = False
                     if active[i]:
                         cx += state[i, 0]
                         cy += state[i, 1]
@@ -406,7 +412,8 @@ def simulate(
     finally:
         numba.set_num_threads(saved_threads)
     m = int(r_k[0])
-    r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, _ = rec
+    (r_t, r_pos, r_psi, r_u, r_vel, r_sref, r_href, r_cen, r_s, r_rho, r_nu, r_act, r_shore, r_bar,
+     _) = rec
     extras = {} if hook is None else {"traffic": hook.record(r_t[:m].copy())}
     return SimResult(
         t=r_t[:m].copy(),
@@ -426,4 +433,5 @@ def simulate(
         path_length_m=float(table.ds_m * (len(px) - 1)),
         dt_s=dt,
         extras=extras,
+        barrier_active=r_bar[:m].copy() if barrier is not None else None,
     )

@@ -32,6 +32,8 @@ class SimResult:
         path_length_m: length of the reference path, m.
         dt_s: integration step, s.
         extras: further named (T, ...) arrays (e.g. thrust).
+        barrier_active: (T, N) True where the safety filter (``safety = "barrier"``) changed
+            a vehicle's reference at some step since the previous record; None without it.
     """
 
     t: np.ndarray
@@ -51,6 +53,7 @@ class SimResult:
     path_length_m: float
     dt_s: float
     extras: dict = field(default_factory=dict)
+    barrier_active: np.ndarray | None = None
 
     @property
     def n_vehicles(self) -> int:

@@ -82,18 +82,19 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
 
 def record_bytes(n: int) -> int:
     """Bytes of one record instant for ``n`` vehicles (see :func:`_new_records`)."""
-    return n * (8 * 8 + 2) + 6 * 8
+    return n * (8 * 8 + 3) + 6 * 8
 
 
 def new_records(n_rec: int, n: int) -> tuple:
     """The record arrays of :func:`_advance_body` for ``n_rec`` instants of ``n`` vehicles:
     t, positions, headings, speeds, ground velocities, speed/heading refs, barycentre, VT arc
-    length, along/cross-track, active and shore masks, and the count ``r_k`` of filled rows."""
+    length, along/cross-track, active, shore and barrier masks, and the count ``r_k`` of filled
+    rows."""
     return (np.zeros(n_rec), np.zeros((n_rec, n, 2)), np.zeros((n_rec, n)),
             np.zeros((n_rec, n)), np.zeros((n_rec, n, 2)), np.zeros((n_rec, n)),
             np.zeros((n_rec, n)), np.zeros((n_rec, 2)), np.zeros(n_rec), np.zeros(n_rec),
             np.zeros(n_rec), np.zeros((n_rec, n), np.bool_), np.zeros((n_rec, n), np.bool_),
-            np.zeros(1, np.int64))
+            np.zeros((n_rec, n), np.bool_), np.zeros(1, np.int64))
 
 
 def grow_records(rec: tuple, n_rec: int, t_s: float) -> tuple:

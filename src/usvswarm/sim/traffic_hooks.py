@@ -4,7 +4,7 @@ With ships in a run and ``colregs`` on, the engine runs in chunks of the decisio
 before each chunk :meth:`TrafficHook.vt_array` takes the SB-MPC decision for the swarm as
 one vessel (barycentre, its ground velocity, formation radius) and returns the virtual
 target's parameter array with the speed factor applied to u* and, for a course offset, the
-held course in the extra element ``VT_COURSE_OVERRIDE`` (Eq. (12): ``u^g = P u*
+held course in ``VT_COURSE`` (Eq. (12): ``u^g = P u*
 [cos, sin](psi_f - chi)`` instead of ``u* [cos, sin](psi*)``); :meth:`ships_chunk` gives the
 ships' states at every step of the chunk for the per-vehicle domain repulsion. With
 ``colregs`` off the ships are only recorded (the paper's law).
@@ -14,11 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usvswarm.params.guidance import VT_NPARAMS, VT_PSI_A, VT_SPEED
-
-#: index of the optional held-course element appended to ``VirtualTargetParams.as_array()``
-#: (read by ``guidance_step``: finite = the course of u^g, NaN = psi* of Eq. (10))
-VT_COURSE_OVERRIDE = VT_NPARAMS
+from usvswarm.params.guidance import VT_COURSE, VT_PSI_A, VT_SPEED
 
 
 class TrafficHook:
@@ -86,10 +82,9 @@ class TrafficHook:
         future[~planned] = np.nan  # AIS ships: straight-line predictions
         d = self.mpc.decide(t, p0, v0, s_vt, radius, ships, future)
         self.decisions.append(d)
-        out = np.empty(VT_COURSE_OVERRIDE + 1)
-        out[:base.shape[0]] = base
+        out = base.copy()
         out[VT_SPEED] = base[VT_SPEED] * d.speed_factor
-        out[VT_COURSE_OVERRIDE] = d.course_rad
+        out[VT_COURSE] = d.course_rad
         return out
 
     def record(self, t_rec: np.ndarray):
