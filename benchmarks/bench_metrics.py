@@ -2,13 +2,15 @@
 
 Run:  python benchmarks/bench_metrics.py --repeats 5 [--vehicles 3]
 
-Plans the built-in Portsmouth scenario once, then per repeat simulates it
-(``run_scenario(..., write=False)``: the sweep path) and times ``compute_metrics`` on the
-result, against the per-instant implementation it replaced (one KD-tree per recorded
-instant, kept in tests/unit/test_metrics_reference.py) for the pair metrics. Prints medians
-and the ratios to the simulation time measured in the same run (timings on a shared
-machine are noisy; the ratios are what to compare). The issue 12 target: metrics under
-10 % of the simulation time.
+Per repeat, as a user run does: plans the built-in Portsmouth scenario (a fresh path, so
+its nearest-point tables are built inside the first metrics call), simulates it
+(``simulate_scenario``, what ``run_scenario`` times as ``sim_wall_time_s``) and times
+``compute_metrics`` on the result: the first call (a run) and the median of further calls
+(a sweep reusing one plan). The pair metrics are also timed against the per-instant
+implementation they replaced (one KD-tree per recorded instant, kept in
+tests/unit/test_metrics_reference.py). Prints medians and the ratios to the simulation
+time measured in the same run (timings on a shared machine are noisy; the ratios are what
+to compare). The issue 12 target: metrics under 10 % of the simulation time.
 """
 
 from __future__ import annotations
@@ -43,37 +45,47 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
 
     from usvswarm.metrics import compute_metrics, count_pair_events, pair_distance_stats
-    from usvswarm.pipeline import plan_scenario, run_scenario
+    from usvswarm.pipeline import plan_scenario, simulate_scenario
     from usvswarm.scenario import load_scenario
 
     sc = load_scenario("portsmouth").with_vehicles(args.vehicles)
+    eta, col = sc.swarm.eta_m, sc.outputs.collision_m
     plan = plan_scenario(sc)
-    run_scenario(sc, ".", write=False, plan=plan)  # warm-up (numba cache, imports)
-    sim, met, pairs_new, pairs_old = [], [], [], []
+    compute_metrics(simulate_scenario(sc, plan), plan.grid, plan.path, eta_m=eta, collision_m=col)  # warm-up
+    sim, first, met, pairs_new, pairs_old = [], [], [], [], []
     for _ in range(max(args.repeats, 1)):
-        o = run_scenario(sc, ".", write=False, plan=plan)
-        sim.append(o.metrics["sim_wall_time_s"])
-        r, eta, col = o.result, sc.swarm.eta_m, sc.outputs.collision_m
+        plan = plan_scenario(sc)
         t0 = time.perf_counter()
-        compute_metrics(r, plan.grid, plan.path, eta_m=eta, collision_m=col)
+        r = simulate_scenario(sc, plan)
         t1 = time.perf_counter()
+        compute_metrics(r, plan.grid, plan.path, eta_m=eta, collision_m=col)
+        t2 = time.perf_counter()
+        again = []
+        for _ in range(5):
+            t3 = time.perf_counter()
+            compute_metrics(r, plan.grid, plan.path, eta_m=eta, collision_m=col)
+            again.append(time.perf_counter() - t3)
+        t4 = time.perf_counter()
         pair_distance_stats(r.positions)
         count_pair_events(r.positions, 2 * eta, count_initial=False)
         count_pair_events(r.positions, col)
-        t2 = time.perf_counter()
+        t5 = time.perf_counter()
         _per_instant_pairs(r.positions, eta, col)
-        t3 = time.perf_counter()
-        met.append(t1 - t0)
-        pairs_new.append(t2 - t1)
-        pairs_old.append(t3 - t2)
-    s, m = statistics.median(sim), statistics.median(met)
+        t6 = time.perf_counter()
+        sim.append(t1 - t0)
+        first.append(t2 - t1)
+        met.append(statistics.median(again))
+        pairs_new.append(t5 - t4)
+        pairs_old.append(t6 - t5)
+    s, f, m = statistics.median(sim), statistics.median(first), statistics.median(met)
     pn, po = statistics.median(pairs_new), statistics.median(pairs_old)
-    T, N = o.result.positions.shape[:2]
+    T, N = r.positions.shape[:2]
     print(f"Portsmouth, N = {N}, T = {T} recorded instants, medians of {len(sim)}")
-    print(f"  simulation           {1e3 * s:8.1f} ms")
-    print(f"  compute_metrics      {1e3 * m:8.1f} ms  = {m / s:6.1%} of the simulation")
-    print(f"  pair metrics (now)   {1e3 * pn:8.1f} ms  = {pn / s:6.1%}")
-    print(f"  pair metrics (loop)  {1e3 * po:8.1f} ms  = {po / s:6.1%}  ({po / pn:.0f}x slower)")
+    print(f"  simulation                     {1e3 * s:8.1f} ms")
+    print(f"  compute_metrics, first call    {1e3 * f:8.1f} ms  = {f / s:6.1%} of the simulation (a run)")
+    print(f"  compute_metrics, again         {1e3 * m:8.1f} ms  = {m / s:6.1%} (one plan, many runs)")
+    print(f"  pair metrics (now)             {1e3 * pn:8.1f} ms  = {pn / s:6.1%}")
+    print(f"  pair metrics (loop)            {1e3 * po:8.1f} ms  = {po / s:6.1%}  ({po / pn:.0f}x slower)")
 
 
 if __name__ == "__main__":

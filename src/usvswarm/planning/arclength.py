@@ -96,10 +96,11 @@ class _ArcLengthPath(ABC):
         """Closest point of the path to each of ``points`` (M, 2).
 
         Returns ``s`` (M,) in metres and the signed offset (M,) in metres: the distance to
-        ``r(s)``, positive when the point is left of the direction of travel. A KD-tree on a
-        dense polyline gives candidates, which are projected on their polyline segments and
-        refined by bracketed Newton on ``(r(s) - p) . t(s) = 0``; exact (to rounding) on
-        straight lines and circles.
+        ``r(s)``, positive when the point is left of the direction of travel. The nearest
+        segment of a dense polyline (a bucket grid, :mod:`usvswarm.planning.nearest`) gives
+        the seed, refined by bracketed Newton on ``(r(s) - p) . t(s) = 0``; where another
+        branch of the path is almost as close its seed is refined too and the nearer wins.
+        Exact (to rounding) on straight lines and circles.
         """
         pts = np.asarray(points, dtype=np.float64)
         if pts.ndim == 1 and pts.shape == (2,):
@@ -108,35 +109,24 @@ class _ArcLengthPath(ABC):
             raise PlanningError(f"points must have shape (M, 2), got {pts.shape}")
         if not np.isfinite(pts).all():
             raise PlanningError("points contain non-finite values")
-        m = pts.shape[0]
-        if m == 0:
+        if pts.shape[0] == 0:
             return np.empty(0), np.empty(0)
-        s_c, p_c, h, tree = self._coarse
-        k = min(3, s_c.size)
-        _, idx = tree.query(pts, k=k)
-        idx = np.asarray(idx).reshape(m, k)
-        best_s = np.zeros(m)
-        best_d2 = np.full(m, np.inf)
-        last = s_c.size - 1
-        for j in range(k):  # k <= 3 candidate vertices, vectorised over the M points
-            i = idx[:, j]
-            for a, b in ((np.maximum(i - 1, 0), i), (i, np.minimum(i + 1, last))):
-                pa, pb = p_c[a], p_c[b]
-                seg = pb - pa
-                L2 = np.einsum("ij,ij->i", seg, seg)
-                safe = np.where(L2 > 0, L2, 1.0)
-                w = np.clip(np.einsum("ij,ij->i", pts - pa, seg) / safe, 0.0, 1.0)
-                q = pa + w[:, None] * seg
-                d2 = np.einsum("ij,ij->i", pts - q, pts - q)
-                better = d2 < best_d2
-                best_s = np.where(better, s_c[a] + w * (s_c[b] - s_c[a]), best_s)
-                best_d2 = np.where(better, d2, best_d2)
-        best_s = self._refine(pts, best_s, h)
-        r, d1, _ = self._geometry(best_s)
+        from usvswarm.planning.nearest import nearest_seeds
+
+        s_c, grid, h, tol = self._coarse
+        seed, other = nearest_seeds(grid, s_c, pts, tol)
+        s, r, d1 = self._refine(pts, seed, h)
+        two = np.flatnonzero(np.isfinite(other))
+        if two.size:  # another branch of the path almost as close: the true curve decides
+            s2, r2, d12 = self._refine(pts[two], other[two], h)
+            closer = np.einsum("ij,ij->i", pts[two] - r2, pts[two] - r2) < np.einsum(
+                "ij,ij->i", pts[two] - r[two], pts[two] - r[two])
+            pick = two[closer]
+            s[pick], r[pick], d1[pick] = s2[closer], r2[closer], d12[closer]
         diff = pts - r
         cross = d1[:, 0] * diff[:, 1] - d1[:, 1] * diff[:, 0]
         sign = np.where(cross < 0, -1.0, 1.0)
-        return best_s, sign * np.hypot(diff[:, 0], diff[:, 1])
+        return s, sign * np.hypot(diff[:, 0], diff[:, 1])
 
     # -- helpers -------------------------------------------------------------------------
     def _unwrapped(self, s: np.ndarray, d1: np.ndarray) -> np.ndarray:
@@ -146,8 +136,13 @@ class _ArcLengthPath(ABC):
 
     @cached_property
     def _coarse(self):
-        """Dense polyline (s, points, spacing, KD-tree) for :meth:`nearest`."""
-        from scipy.spatial import cKDTree
+        """Dense polyline for :meth:`nearest`: (s, its segment grid, spacing h, tolerance).
+
+        Spacing ``h <= 0.1 / kappa_max``; a chord then strays at most ``kappa h^2 / 8``
+        from the curve, so the curve's nearest point lies on a segment within twice that
+        (the tolerance, with a margin) of the polyline's nearest.
+        """
+        from usvswarm.planning.nearest import SegmentGrid
 
         probe = np.linspace(0.0, self._length, 4097)
         kmax = float(np.max(np.abs(self.curvature(probe))))
@@ -156,13 +151,20 @@ class _ArcLengthPath(ABC):
             h = min(h, 0.1 / kmax)
         n = int(min(max(math.ceil(self._length / h), 64), 200_000))
         s_c = np.linspace(0.0, self._length, n + 1)
-        p_c = self.position(s_c)
-        return s_c, p_c, self._length / n, cKDTree(p_c)
+        h = self._length / n
+        tol = 2.0 * (2.0 * kmax * h * h / 8.0) + 1e-9 * max(1.0, self._length)
+        return s_c, SegmentGrid(self.position(s_c)), h, tol
 
-    def _refine(self, pts: np.ndarray, s: np.ndarray, h: float, iters: int = 8) -> np.ndarray:
-        """Bracketed Newton on f(s) = (r(s) - p) . t(s); f'(s) = 1 + kappa (r - p) . n."""
+    def _refine(self, pts: np.ndarray, s: np.ndarray, h: float, iters: int = 8):
+        """Bracketed Newton on f(s) = (r(s) - p) . t(s); f'(s) = 1 + kappa (r - p) . n.
+
+        Returns ``s`` and ``r``, ``r'`` at it (at the last iterate when converged: the step
+        is then below 1e-13 length and moves the distance by its square). A bracket of
+        +-2 h is re-opened where Newton stops on its edge (a flat, far-away minimum).
+        """
         lo = np.maximum(s - 2.0 * h, 0.0)
         hi = np.minimum(s + 2.0 * h, self._length)
+        tol = 1e-13 * max(1.0, self._length)
         for _ in range(iters):
             r, d1, d2 = self._geometry(s)
             sp = np.hypot(d1[:, 0], d1[:, 1])
@@ -173,10 +175,20 @@ class _ArcLengthPath(ABC):
             fp = 1.0 + kap * (t[:, 0] * diff[:, 1] - t[:, 1] * diff[:, 0])
             step = np.where(fp > 0.1, f / np.where(fp > 0.1, fp, 1.0), f)
             s_new = np.clip(s - step, lo, hi)
-            if np.all(np.abs(s_new - s) <= 1e-13 * max(1.0, self._length)):
-                return s_new
+            done = np.abs(s_new - s) <= tol
+            if done.all():
+                break
             s = s_new
-        return s
+        else:
+            r, d1, _ = self._geometry(s)
+            s_new = s
+        edge = ((s_new == lo) & (lo > 0.0)) | ((s_new == hi) & (hi < self._length))
+        if edge.any() and iters > 1:
+            i = np.flatnonzero(edge)
+            s_e, r_e, d1_e = self._refine(pts[i], s_new[i], h, iters - 1)
+            s_new, r, d1 = s_new.copy(), r.copy(), d1.copy()
+            s_new[i], r[i], d1[i] = s_e, r_e, d1_e
+        return s_new, r, d1
 
 
 def _curv(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
