@@ -21,6 +21,10 @@ import numpy as np
 
 from usvswarm.errors import MapError
 
+#: Row and column offsets of a cell and its 8 neighbours (``clearance_at_xy``).
+_NEIGHBOUR_DR = np.repeat(np.arange(-1, 2), 3)
+_NEIGHBOUR_DC = np.tile(np.arange(-1, 2), 3)
+_CLEARANCE_CHUNK = 1024
 
 @dataclass(frozen=True)
 class GeoReference:
@@ -219,17 +223,19 @@ class GridMap:
         if not self.land.any():
             return np.full(x.shape, np.inf)
         row, col = self.xy_to_cell(x, y)
-        row = np.atleast_1d(row)
-        col = np.atleast_1d(col)
-        best = np.full(x.shape, np.inf)
+        row, col = np.atleast_1d(row), np.atleast_1d(col)
+        h, w = self.land.shape
         idx = self.nearest_land_index
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                r = np.clip(row + dr, 0, self.height - 1)
-                c = np.clip(col + dc, 0, self.width - 1)
-                lr, lc = idx[0, r, c], idx[1, r, c]
-                lx, ly = self.cell_center(lr, lc)
-                best = np.minimum(best, np.hypot(lx - x, ly - y))
+        best = np.empty(x.shape)
+        bx, by, bb = x.reshape(-1), y.reshape(-1), best.reshape(-1)
+        br, bc = row.reshape(-1), col.reshape(-1)
+        for k0 in range(0, bx.size, _CLEARANCE_CHUNK):  # chunks of points, for the cache
+            k = slice(k0, k0 + _CLEARANCE_CHUNK)
+            # the point's cell and its 8 neighbours at once: (9, n) candidate land cells
+            r = np.clip(_NEIGHBOUR_DR[:, None] + br[None, k], 0, h - 1)
+            c = np.clip(_NEIGHBOUR_DC[:, None] + bc[None, k], 0, w - 1)
+            lx, ly = self.cell_center(idx[0, r, c], idx[1, r, c])
+            bb[k] = np.hypot(lx - bx[None, k], ly - by[None, k]).min(axis=0)
         best[~self.contains_xy(x, y)] = 0.0
         return best
 

@@ -132,12 +132,14 @@ def compute_metrics(
     herr = result.while_active(wrap_angle(result.headings - result.heading_ref))
     out["heading_tracking_rms_deg"] = float(np.degrees(np.sqrt(np.nanmean(herr**2))))
     # per-vehicle sums over time on contiguous rows (the same summation as a 1-D sum)
-    step = np.linalg.norm(np.diff(pos, axis=0), axis=2)
+    dxy = np.diff(pos, axis=0)
+    dx, dy = dxy[..., 0], dxy[..., 1]
+    step = np.sqrt(dx * dx + dy * dy)
     distance = np.ascontiguousarray(step.T).sum(axis=1)
     dt = np.diff(result.t)
-    u = np.abs(np.asarray(result.speeds, float))
+    u3 = np.abs(np.asarray(result.speeds, float)) ** 3
     # Drag power of quadratic damping scales with u^3: integral of u^3 dt (m^3/s^2), trapezoid.
-    power = 0.5 * (u[1:] ** 3 + u[:-1] ** 3) * dt[:, None]
+    power = 0.5 * (u3[1:] + u3[:-1]) * dt[:, None]
     energy = np.ascontiguousarray(power.T).sum(axis=1)
     out["per_vehicle"] = [
         {

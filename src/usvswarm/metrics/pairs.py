@@ -58,12 +58,14 @@ def nearest_neighbour_distances(positions: np.ndarray) -> np.ndarray:
         return nn
     if N <= BRUTE_MAX_N:
         for k0, k1 in _chunks(T, N * N, _BRUTE_ELEMS):
-            p = pos[k0:k1]
-            dx = p[:, :, None, 0] - p[:, None, :, 0]
-            dy = p[:, :, None, 1] - p[:, None, :, 1]
+            # time as the last, contiguous axis: the minimum over j is elementwise
+            x = np.ascontiguousarray(pos[k0:k1, :, 0].T)
+            y = np.ascontiguousarray(pos[k0:k1, :, 1].T)
+            dx = x[:, None, :] - x[None, :, :]
+            dy = y[:, None, :] - y[None, :, :]
             d = np.sqrt(dx * dx + dy * dy)
-            d[:, np.arange(N), np.arange(N)] = np.inf
-            nn[k0:k1] = d.min(axis=2)
+            d[np.arange(N), np.arange(N)] = np.inf
+            nn[k0:k1] = d.min(axis=1).T
         return nn
     for k0, k1 in _chunks(T, N, _TREE_POINTS):
         pts = _stacked(pos[k0:k1])

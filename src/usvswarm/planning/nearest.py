@@ -19,7 +19,8 @@ import numpy as np
 
 __all__ = ["SegmentGrid", "nearest_seeds"]
 
-#: Most cells of a grid; larger polylines get coarser cells.
+#: Cells of a grid per segment (a path fills few of a rectangle's cells) and at most.
+_CELLS_PER_SEGMENT = 16
 _MAX_CELLS = 1 << 20
 
 
@@ -34,7 +35,9 @@ class SegmentGrid:
         x0, y0 = p.min(axis=0)
         span = p.max(axis=0) - p.min(axis=0)
         longest = float(np.max(np.hypot(*(b - a).T))) if a.shape[0] else 0.0
-        c = max(longest * (1.0 + 1e-9), math.sqrt((span[0] + 1.0) * (span[1] + 1.0) / _MAX_CELLS), 1e-9)
+        area = (span[0] + longest + 1e-9) * (span[1] + longest + 1e-9)
+        cells = min(_CELLS_PER_SEGMENT * a.shape[0], _MAX_CELLS)
+        c = max(longest * (1.0 + 1e-9), math.sqrt(area / cells), 1e-9)
         nx = int(span[0] // c) + 1
         ny = int(span[1] // c) + 1
         i0 = np.clip(((lo - (x0, y0)) // c).astype(np.int64), 0, (nx - 1, ny - 1))
