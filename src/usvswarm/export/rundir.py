@@ -1,5 +1,7 @@
 """Reading a run folder for export: ``plan.json``, ``trajectories.csv``, ``path.csv``,
-optional ``scenario.toml`` and ``ships.csv``; settings resolved from them once.
+optional ``scenario.toml`` and ``ships.csv``; settings resolved from them once. The file
+readers here (``read_table``, ``numeric_column``, ``read_json``, ``read_toml``) are the one
+reader of a run folders files; the replay (:mod:`usvswarm.viz.replay_run`) uses them too.
 
 Every file is read once per :func:`usvswarm.export.export_run` and the derived arrays
 (tracks per vehicle and ship, the (T, N) position block, path arrays, routes) are computed
@@ -48,15 +50,18 @@ def fail(path: Path, what: str):
     raise ExportError(f"{path}: {what}")
 
 
-def read_csv(path: Path, required: tuple[str, ...], numeric=None):
-    """pandas frame of a CSV with the ``required`` columns, those in ``numeric`` as floats."""
+def read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] | None = None):
+    """pandas frame of the CSV ``path`` with the ``required`` columns (and, when ``optional``
+    is given, only those and these); ExportError naming the file if it cannot be read, lacks
+    a required column or has no rows."""
     import pandas as pd
 
-    numeric = required if numeric is None else numeric
-    if not path.is_file():
-        fail(path, "file not found")
     try:
-        df = pd.read_csv(path)
+        if optional is None:
+            df = pd.read_csv(path)
+        else:
+            wanted = set(required) | set(optional)
+            df = pd.read_csv(path, usecols=lambda c: c in wanted)
     except Exception as exc:  # pandas raises several types
         fail(path, f"cannot be read as CSV ({type(exc).__name__}: {exc})".replace("\n", " "))
     missing = [c for c in required if c not in df.columns]
@@ -64,13 +69,55 @@ def read_csv(path: Path, required: tuple[str, ...], numeric=None):
         fail(path, f"missing column(s) {', '.join(missing)}")
     if len(df) == 0:
         fail(path, "no rows")
-    for c in numeric:
-        vals = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
-        bad = ~np.isfinite(vals)
-        if c in ("t", "vehicle", "s_m") and bad.any():
-            fail(path, f"column {c} has a non-numeric value {df[c][bad].iloc[0]!r}")
-        df[c] = vals
     return df
+
+
+def numeric_column(df, col: str, path: Path, finite: bool = False) -> np.ndarray:
+    """Column ``col`` as floats (NaN where not a number; ExportError there if ``finite``)."""
+    import pandas as pd
+
+    v = pd.to_numeric(df[col], errors="coerce").to_numpy(float)
+    if finite and not np.isfinite(v).all():
+        fail(path, f"column {col} has a non-numeric value {df[col][~np.isfinite(v)].iloc[0]!r}")
+    return v
+
+
+def read_csv(path: Path, required: tuple[str, ...], numeric=None):
+    """pandas frame of a CSV with the ``required`` columns, those in ``numeric`` as floats."""
+    numeric = required if numeric is None else numeric
+    if not path.is_file():
+        fail(path, "file not found")
+    df = read_table(path, required)
+    for c in numeric:
+        df[c] = numeric_column(df, c, path, finite=c in ("t", "vehicle", "s_m"))
+    return df
+
+
+def read_json(path: Path, *, required: bool = True) -> dict:
+    """The JSON object in ``path`` ({} when absent and not ``required``), else ExportError."""
+    if not path.is_file():
+        if required:
+            fail(path, "file not found")
+        return {}
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        fail(path, f"invalid JSON ({exc})")
+    if not isinstance(d, dict):
+        fail(path, "top level must be a JSON object")
+    return d
+
+
+def read_toml(path: Path) -> dict:
+    """The TOML document in ``path`` as a dict ({} when absent), else ExportError."""
+    if not path.is_file():
+        return {}
+    import tomllib
+
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        fail(path, f"invalid TOML ({exc})")
 
 
 def read_georef(plan: dict, plan_path: Path) -> GeoReference | None:
@@ -207,14 +254,7 @@ def load_run(run_dir) -> Run:
     if not run_dir.is_dir():
         raise ExportError(f"{run_dir}: run folder not found")
     plan_path = run_dir / "plan.json"
-    if not plan_path.is_file():
-        fail(plan_path, "file not found")
-    try:
-        plan = json.loads(plan_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        fail(plan_path, f"invalid JSON ({exc})")
-    if not isinstance(plan, dict):
-        fail(plan_path, "top level must be a JSON object")
+    plan = read_json(plan_path)
     georef = read_georef(plan, plan_path)
     wps = plan.get("waypoints_m")
     if wps is not None:
@@ -244,15 +284,7 @@ def load_run(run_dir) -> Run:
             fail(ships_path, "column t has a non-numeric value")
         if ships["ship"].isna().any():
             fail(ships_path, "column ship has an empty name")
-    scen: dict = {}
-    scen_path = run_dir / "scenario.toml"
-    if scen_path.is_file():
-        import tomllib
-
-        try:
-            scen = tomllib.loads(scen_path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            fail(scen_path, f"invalid TOML ({exc})")
+    scen = read_toml(run_dir / "scenario.toml")
     return Run(run_dir, plan, georef, traj, path, scen, ships)
 
 

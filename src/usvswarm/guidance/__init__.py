@@ -34,54 +34,9 @@ takes one more argument, the Verlet-list state from ``neighbour_state(n)``, and 
 as a ninth result (the caller passes it to the next step; the engine does).
 """
 
-from usvswarm.guidance.cell_list import interaction_sum_cell_list
-from usvswarm.guidance.fronts import (
-    GuidanceOutput,
-    VerletList,
-    guidance,
-    interaction_sum,
-    land_lookup,
-    saturate,
-    shore_repulsion,
-    swarm_velocity,
-)
-from usvswarm.guidance.interaction import interaction_sum_all_pairs
-from usvswarm.guidance.step import (
-    guidance_step,
-    guidance_step_neighbours,
-    interaction_sum_kernel,
-    interaction_sum_neighbours,
-)
-from usvswarm.guidance.verlet import neighbour_state
+# The public names are listed once, in usvswarm.guidance.swarm (the old import path).
+from usvswarm.guidance import swarm as _swarm
+from usvswarm.guidance.swarm import *  # noqa: F403
 from usvswarm.guidance.virtual_target import path_point, virtual_target, vt_guidance
-from usvswarm.params.guidance import (
-    GuidanceError,
-    NeighbourMethod,
-    SwarmParams,
-    VirtualTargetParams,
-)
 
-__all__ = [
-    "GuidanceError",
-    "GuidanceOutput",
-    "NeighbourMethod",
-    "SwarmParams",
-    "VerletList",
-    "VirtualTargetParams",
-    "guidance",
-    "guidance_step",
-    "guidance_step_neighbours",
-    "interaction_sum",
-    "interaction_sum_all_pairs",
-    "interaction_sum_cell_list",
-    "interaction_sum_kernel",
-    "interaction_sum_neighbours",
-    "land_lookup",
-    "neighbour_state",
-    "path_point",
-    "saturate",
-    "shore_repulsion",
-    "swarm_velocity",
-    "virtual_target",
-    "vt_guidance",
-]
+__all__ = [*_swarm.__all__, "path_point", "virtual_target", "vt_guidance"]

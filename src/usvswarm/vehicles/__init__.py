@@ -12,56 +12,12 @@ current_en (2,), dt_s, params_array, active)``, ``vehicle_step_currents(...)`` w
 per-vehicle current (N, 2), ``ground_velocity_into(state, currents (N|1, 2), out)``.
 """
 
-from usvswarm.vehicles.base import (
-    VehicleConformanceError,
-    VehicleModel,
-    as_vehicle_model,
-    check_vehicle_model,
-    default_params,
-    ground_velocity,
-    ground_velocity_into,
-    initial_state,
-    params_array,
-    state_width,
-    step_vehicles,
-    vehicle_step,
-    vehicle_step_currents,
-)
-from usvswarm.vehicles.dynamic import OTTER_NX, OtterParams, otter_thrust
-from usvswarm.vehicles.kinematic import (
-    COL_PSI,
-    COL_R,
-    COL_U,
-    COL_V,
-    COL_X,
-    COL_Y,
-    KIN_NX,
-    KinematicParams,
-)
+# The public names are listed once, in each module's __all__.
+from usvswarm.vehicles import base as _base
+from usvswarm.vehicles import dynamic as _dynamic
+from usvswarm.vehicles import kinematic as _kinematic
+from usvswarm.vehicles.base import *  # noqa: F403
+from usvswarm.vehicles.dynamic import *  # noqa: F403
+from usvswarm.vehicles.kinematic import *  # noqa: F403
 
-__all__ = [
-    "VehicleModel",
-    "as_vehicle_model",
-    "VehicleConformanceError",
-    "KinematicParams",
-    "OtterParams",
-    "default_params",
-    "params_array",
-    "state_width",
-    "initial_state",
-    "vehicle_step",
-    "vehicle_step_currents",
-    "step_vehicles",
-    "ground_velocity",
-    "ground_velocity_into",
-    "check_vehicle_model",
-    "otter_thrust",
-    "KIN_NX",
-    "OTTER_NX",
-    "COL_X",
-    "COL_Y",
-    "COL_PSI",
-    "COL_U",
-    "COL_V",
-    "COL_R",
-]
+__all__ = [*_base.__all__, *_kinematic.__all__, *_dynamic.__all__]

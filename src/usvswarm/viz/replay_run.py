@@ -5,11 +5,11 @@ The files are those of docs/INTERFACES.md "run folder" plus, from the traffic la
 counter-clockwise, as every angle in usvswarm) with ship sizes from ``[[traffic.ships]]`` of
 ``scenario.toml``. Only ``trajectories.csv`` is required; a folder without it is not a run
 folder (:class:`~usvswarm.errors.ExportError`, naming the folder or the file at fault).
+The files are read by the run-folder readers of :mod:`usvswarm.export.rundir`.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from usvswarm.errors import ExportError
+from usvswarm.export.rundir import fail as _fail
+from usvswarm.export.rundir import numeric_column as _numeric
+from usvswarm.export.rundir import read_json, read_table, read_toml
 
 
 @dataclass
@@ -40,48 +43,6 @@ class RunRecord:
     ships: list  # [{"name", "length_m", "beam_m", "t", "xy", "course"}]
 
 
-def _fail(path: Path, what: str):
-    raise ExportError(f"{path}: {what}")
-
-
-def _read_json(path: Path) -> dict:
-    if not path.is_file():
-        return {}
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        _fail(path, f"invalid JSON ({exc})")
-    if not isinstance(d, dict):
-        _fail(path, "top level must be a JSON object")
-    return d
-
-
-def _read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = ()):
-    import pandas as pd
-
-    wanted = set(required) | set(optional)
-    try:
-        df = pd.read_csv(path, usecols=lambda c: c in wanted)
-    except Exception as exc:  # pandas raises several types
-        _fail(path, f"cannot be read as CSV ({type(exc).__name__}: {exc})".replace("\n", " "))
-    missing = [c for c in required if c not in df.columns]
-    if missing:
-        _fail(path, f"missing column(s) {', '.join(missing)}")
-    if len(df) == 0:
-        _fail(path, "no rows")
-    return df
-
-
-def _numeric(df, col: str, path: Path, finite: bool = False) -> np.ndarray:
-    import pandas as pd
-
-    v = pd.to_numeric(df[col], errors="coerce").to_numpy(float)
-    if finite and not np.isfinite(v).all():
-        bad = df[col][~np.isfinite(v)].iloc[0]
-        _fail(path, f"column {col} has a non-numeric value {bad!r}")
-    return v
-
-
 def _bool_column(df, col: str) -> np.ndarray:
     v = df[col]
     if v.dtype == bool:
@@ -100,7 +61,7 @@ def load_run(run_dir) -> RunRecord:
     traj_path = run_dir / "trajectories.csv"
     if not traj_path.is_file():
         raise ExportError(f"{run_dir}: not a usvswarm run folder (no trajectories.csv)")
-    df = _read_table(traj_path, ("t", "vehicle", "x_m", "y_m"),
+    df = read_table(traj_path, ("t", "vehicle", "x_m", "y_m"),
                      ("heading_rad", "speed_mps", "active"))
     t_all = _numeric(df, "t", traj_path, finite=True)
     vid = _numeric(df, "vehicle", traj_path, finite=True)
@@ -127,21 +88,13 @@ def load_run(run_dir) -> RunRecord:
     path_xy = path_s = None
     path_csv = run_dir / "path.csv"
     if path_csv.is_file():
-        pdf = _read_table(path_csv, ("s_m", "x_m", "y_m"))
+        pdf = read_table(path_csv, ("s_m", "x_m", "y_m"), ())
         path_s = _numeric(pdf, "s_m", path_csv, finite=True)
         path_xy = np.column_stack([_numeric(pdf, "x_m", path_csv, finite=True),
                                    _numeric(pdf, "y_m", path_csv, finite=True)])
-    plan = _read_json(run_dir / "plan.json")
-    metrics = _read_json(run_dir / "metrics.json")
-    scenario: dict = {}
-    scen_path = run_dir / "scenario.toml"
-    if scen_path.is_file():
-        import tomllib
-
-        try:
-            scenario = tomllib.loads(scen_path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            _fail(scen_path, f"invalid TOML ({exc})")
+    plan = read_json(run_dir / "plan.json", required=False)
+    metrics = read_json(run_dir / "metrics.json", required=False)
+    scenario = read_toml(run_dir / "scenario.toml")
     land, res = _read_map(run_dir, plan, scenario)
     ships = _read_ships(run_dir / "ships.csv", scenario)
     return RunRecord(run_dir, t, ids, pos, head, speed, act, path_xy, path_s, plan, scenario,
@@ -173,7 +126,7 @@ def _read_ships(path: Path, scenario: dict) -> list:
     """ships.csv (t, ship, x_m, y_m, course_rad, speed_mps) + sizes from [[traffic.ships]]."""
     if not path.is_file():
         return []
-    df = _read_table(path, ("t", "ship", "x_m", "y_m"), ("course_rad", "speed_mps"))
+    df = read_table(path, ("t", "ship", "x_m", "y_m"), ("course_rad", "speed_mps"))
     sizes = {}
     traffic = scenario.get("traffic") if isinstance(scenario.get("traffic"), dict) else {}
     for k, s in enumerate(traffic.get("ships") or []):
