@@ -148,3 +148,22 @@ def test_imazu_ships_back_traced_to_one_cpa_and_cases_parsed():
     for spec in sc.traffic.ships:
         st = resolve_ship(spec, grid, "imazu").states([TCPA_S])[0]
         np.testing.assert_allclose(st[:2], p_cpa, atol=1e-6)
+
+
+def test_ship_distance_series_is_hull_to_nearest_usv_and_domain_beyond_hull():
+    """The figure's numbers (traffic.metrics.ship_distance_series): a 20 m x 6 m ship at the
+    origin heading east, USVs ahead and abeam; absent instants are NaN."""
+    from types import SimpleNamespace
+
+    from usvswarm.traffic.metrics import ship_distance_series
+
+    states = np.array([[[0.0, 0.0, 0.0, 5.0]], [[0.0, 0.0, 0.0, 5.0]], [[np.nan] * 4]])
+    pos = np.array([[[50.0, 0.0], [0.0, 40.0]], [[0.0, 13.0], [80.0, 80.0]], [[0.0, 0.0], [1.0, 1.0]]])
+    rec = SimpleNamespace(states=states, lengths_m=np.array([20.0]), beams_m=np.array([6.0]),
+                          domain_ab_m=np.array([[100.0, 40.0, 30.0, 10.0]]))
+    d, abeam, ahead = ship_distance_series(SimpleNamespace(positions=pos, extras={"traffic": rec}))
+    assert d.shape == (3, 1)
+    np.testing.assert_allclose(d[:2, 0], [40.0 - 3.0, 13.0 - 3.0], atol=1e-9)  # abeam nearer
+    assert np.isnan(d[2, 0])
+    np.testing.assert_allclose(abeam[:2, 0], [40.0 - 3.0] * 2)
+    np.testing.assert_allclose(ahead[:2, 0], [100.0 - 10.0] * 2)

@@ -57,6 +57,21 @@ def _hull_and_domain(pos, states, lengths, beams, dom_ab):
     return d_hull, e_dom
 
 
+def ship_distance_series(result):
+    """Per instant and ship, (T, S) each, m: the least distance from the ship's hull ellipse
+    to a USV centre (NaN while the ship is absent), and the extent of its domain beyond the
+    hull abeam (``b - B/2``) and ahead (``a - L/2``), the scale the distance is read against.
+    """
+    rec = result.extras["traffic"]
+    states = np.asarray(rec.states, float)
+    d_hull, _ = _hull_and_domain(np.asarray(result.positions, float), states, rec.lengths_m,
+                                 rec.beams_m, rec.domain_ab_m)
+    d = d_hull.min(axis=2)
+    d[~np.isfinite(states[:, :, 0])] = np.nan
+    a, b = axes_for(rec.domain_ab_m, states[:, :, 3])
+    return d, b - np.asarray(rec.beams_m) / 2, a - np.asarray(rec.lengths_m) / 2
+
+
 def _entries(flags, axis=0) -> np.ndarray:
     """False -> True transitions along ``axis`` (a start in True counts)."""
     f = np.asarray(flags, bool)
@@ -201,4 +216,4 @@ def _encounter(s, i0, i1, t, cen, states, enc, d_hull, e_dom, hit, dec_t, acted,
     }
 
 
-__all__ = ["cpa", "encounter_flags", "traffic_metrics"]
+__all__ = ["cpa", "encounter_flags", "ship_distance_series", "traffic_metrics"]

@@ -103,26 +103,19 @@ class ShipLayer:
 
 def plot_ship_distance(result, metrics=None, *, figsize=(7.5, 4.0), dpi: float = 100.0):
     """Distance from each ship's hull to the nearest USV over time, with its domain."""
-    from usvswarm.traffic.domain import axes_for, ellipse_distance, to_ship_frame
+    from usvswarm.traffic.metrics import ship_distance_series
     from usvswarm.viz.canvas import new_figure
 
     rec = _record(result)
     fig = new_figure(figsize, dpi)
     ax = fig.add_subplot()
     t = np.asarray(result.t, float)
-    pos = np.asarray(result.positions, float)
+    dist, abeam, ahead = ship_distance_series(result)
     for s in range(rec.n_ships):
-        st = rec.states[:, s]
-        local = to_ship_frame(pos, st[:, None, 0:2], st[:, None, 2])
-        d = ellipse_distance(local, rec.lengths_m[s] / 2, rec.beams_m[s] / 2).min(axis=1)
-        d[~np.isfinite(st[:, 0])] = np.nan
-        ax.plot(t, d, color=_color(s), lw=1.0, label=f"{rec.names[s]}: hull to nearest USV")
+        ax.plot(t, dist[:, s], color=_color(s), lw=1.0, label=f"{rec.names[s]}: hull to nearest USV")
         # the domain's extent abeam and ahead (hull-to-boundary), for scale
-        a, b = axes_for(rec.domain_ab_m[s:s + 1], st[:, 3:4])
-        ax.plot(t, b[:, 0] - rec.beams_m[s] / 2, color=_color(s), lw=0.8, ls=":",
-                label=f"{rec.names[s]}: domain abeam")
-        ax.plot(t, a[:, 0] - rec.lengths_m[s] / 2, color=_color(s), lw=0.6, ls="--",
-                label=f"{rec.names[s]}: domain ahead")
+        ax.plot(t, abeam[:, s], color=_color(s), lw=0.8, ls=":", label=f"{rec.names[s]}: domain abeam")
+        ax.plot(t, ahead[:, s], color=_color(s), lw=0.6, ls="--", label=f"{rec.names[s]}: domain ahead")
     ax.set_yscale("symlog", linthresh=10.0)
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel("time (s)")
