@@ -57,8 +57,10 @@ def _reference(path, p):
 _PATHS = {
     "paper_eq1": PolynomialPath.paper_eq1(),
     "poly_s_curve": PolynomialPath([1e-4, -0.02, 0.5, 3.0], 150.0, -20.0),
-    "spline_hairpin": SplinePath.from_waypoints([[0, 0], [40, 10], [60, 50], [20, 70], [-10, 40], [30, 30]]),
-    "spline_loop": SplinePath.from_waypoints([[0, 0], [50, 0], [60, 40], [10, 50], [0, 0]], "periodic"),
+    "spline_hairpin": SplinePath.from_waypoints(
+        [[0, 0], [40, 10], [60, 50], [20, 70], [-10, 40], [30, 30]]),
+    "spline_loop": SplinePath.from_waypoints(
+        [[0, 0], [50, 0], [60, 40], [10, 50], [0, 0]], "periodic"),
 }
 
 
@@ -92,7 +94,8 @@ def test_nearest_matches_brute_force(name, data):
 
 @settings(max_examples=10, deadline=None)
 @given(
-    wp=st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=3, max_size=7, unique=True),
+    wp=st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=3, max_size=7,
+                unique=True),
     u=st.lists(st.tuples(st.floats(-0.3, 1.3), st.floats(-0.3, 1.3)), min_size=1, max_size=4),
 )
 def test_nearest_on_random_splines(wp, u):

@@ -24,32 +24,33 @@ SQRT2 = math.sqrt(2.0)
 
 
 @numba.njit(cache=True)
-def _jump_h(free, wp, p, dc, goal):
-    """Scan east/west (dc = +-1) from p (exclusive); jump point or -1."""
-    n = p + dc
-    while True:
-        if not free[n]:
-            return -1
-        if n == goal:
-            return n
-        if (free[n - wp + dc] and not free[n - wp]) or (free[n + wp + dc] and not free[n + wp]):
-            return n
-        n += dc
-
-
-@numba.njit(cache=True)
-def _jump_v(free, wp, p, dr, goal):
-    """Scan north/south (dr = +-1) from p (exclusive); jump point or -1."""
-    step = dr * wp
+def _jump_straight(free, p, step, side, goal):
+    """Scan from p (exclusive) by ``step`` (+-1: east/west, +-wp: south/north); jump point
+    or -1. ``side`` is the offset to the cells beside the scan (wp across a row, 1 down a
+    column): a blocked side cell with a free one beyond it forces a jump point."""
     n = p + step
     while True:
         if not free[n]:
             return -1
         if n == goal:
             return n
-        if (free[n + step + 1] and not free[n + 1]) or (free[n + step - 1] and not free[n - 1]):
+        if (free[n - side + step] and not free[n - side]) or (
+            free[n + side + step] and not free[n + side]
+        ):
             return n
         n += step
+
+
+@numba.njit(cache=True)
+def _jump_h(free, wp, p, dc, goal):
+    """Scan east/west (dc = +-1) from p (exclusive); jump point or -1."""
+    return _jump_straight(free, p, dc, wp, goal)
+
+
+@numba.njit(cache=True)
+def _jump_v(free, wp, p, dr, goal):
+    """Scan north/south (dr = +-1) from p (exclusive); jump point or -1."""
+    return _jump_straight(free, p, dr * wp, 1, goal)
 
 
 @numba.njit(cache=True)

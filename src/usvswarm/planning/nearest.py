@@ -43,10 +43,12 @@ class SegmentGrid:
         i0 = np.clip(((lo - (x0, y0)) // c).astype(np.int64), 0, (nx - 1, ny - 1))
         i1 = np.clip(((hi - (x0, y0)) // c).astype(np.int64), 0, (nx - 1, ny - 1))
         seg = np.arange(a.shape[0], dtype=np.int64)
-        cells = np.concatenate([ix + nx * iy for ix in (i0[:, 0], i1[:, 0]) for iy in (i0[:, 1], i1[:, 1])])
+        corners = [(ix, iy) for ix in (i0[:, 0], i1[:, 0]) for iy in (i0[:, 1], i1[:, 1])]
+        cells = np.concatenate([ix + nx * iy for ix, iy in corners])
         keys = np.unique(cells * a.shape[0] + np.tile(seg, 4))
         cell, segs = keys // a.shape[0], keys % a.shape[0]
-        self.start = np.concatenate([[0], np.cumsum(np.bincount(cell, minlength=nx * ny))]).astype(np.int64)
+        counts = np.bincount(cell, minlength=nx * ny)
+        self.start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         self.segs = segs.astype(np.int64)
         self.p = p
         self.x0, self.y0, self.cell_m, self.nx, self.ny = float(x0), float(y0), float(c), nx, ny

@@ -28,69 +28,56 @@ def _visit(mask, out, n, r, c, check):
 
 
 @numba.njit(cache=True)
+def _visit_ab(mask, out, n, a, b, swap, check):
+    """:func:`_visit` of the cell at major coordinate ``a``, minor ``b`` (``swap``: a = row)."""
+    if swap:
+        return _visit(mask, out, n, a, b, check)
+    return _visit(mask, out, n, b, a, check)
+
+
+@numba.njit(cache=True)
 def _walk(mask, r0, c0, r1, c1, out, check):
     """Supercover of the segment between cell centres (r0, c0) and (r1, c1).
 
     ``check``: return -1 at the first non-traversable cell, else 0. Otherwise write the
     cells into ``out`` (rows ``[r, c]``, start to end) and return their number.
     """
-    x, y = c0, r0
-    dx, dy = c1 - c0, r1 - r0
-    xs = 1 if dx >= 0 else -1
-    ys = 1 if dy >= 0 else -1
-    dx, dy = abs(dx), abs(dy)
-    ddx, ddy = 2 * dx, 2 * dy
-    n = _visit(mask, out, 0, y, x, check)
+    dc, dr = c1 - c0, r1 - r0
+    swap = abs(dc) < abs(dr)  # step along the axis that changes most (columns on a tie)
+    if swap:
+        a, b, da, db = r0, c0, dr, dc
+    else:
+        a, b, da, db = c0, r0, dc, dr
+    sa = 1 if da >= 0 else -1
+    sb = 1 if db >= 0 else -1
+    da, db = abs(da), abs(db)
+    dda, ddb = 2 * da, 2 * db
+    n = _visit(mask, out, 0, r0, c0, check)
     if n < 0:
         return -1
-    if ddx >= ddy:
-        err = dx
-        prev = dx
-        for _ in range(dx):
-            x += xs
-            err += ddy
-            if err > ddx:
-                y += ys
-                err -= ddx
-                if err + prev < ddx:
-                    n = _visit(mask, out, n, y - ys, x, check)
-                elif err + prev > ddx:
-                    n = _visit(mask, out, n, y, x - xs, check)
-                else:  # exactly through a corner: both side cells
-                    n = _visit(mask, out, n, y - ys, x, check)
-                    if n < 0:
-                        return -1
-                    n = _visit(mask, out, n, y, x - xs, check)
+    err = da
+    prev = da
+    for _ in range(da):
+        a += sa
+        err += ddb
+        if err > dda:
+            b += sb
+            err -= dda
+            if err + prev < dda:  # the cell before the minor step
+                n = _visit_ab(mask, out, n, a, b - sb, swap, check)
+            elif err + prev > dda:  # the cell before the major step
+                n = _visit_ab(mask, out, n, a - sa, b, swap, check)
+            else:  # exactly through a corner: both side cells
+                n = _visit_ab(mask, out, n, a, b - sb, swap, check)
                 if n < 0:
                     return -1
-            n = _visit(mask, out, n, y, x, check)
+                n = _visit_ab(mask, out, n, a - sa, b, swap, check)
             if n < 0:
                 return -1
-            prev = err
-    else:
-        err = dy
-        prev = dy
-        for _ in range(dy):
-            y += ys
-            err += ddx
-            if err > ddy:
-                x += xs
-                err -= ddy
-                if err + prev < ddy:
-                    n = _visit(mask, out, n, y, x - xs, check)
-                elif err + prev > ddy:
-                    n = _visit(mask, out, n, y - ys, x, check)
-                else:
-                    n = _visit(mask, out, n, y, x - xs, check)
-                    if n < 0:
-                        return -1
-                    n = _visit(mask, out, n, y - ys, x, check)
-                if n < 0:
-                    return -1
-            n = _visit(mask, out, n, y, x, check)
-            if n < 0:
-                return -1
-            prev = err
+        n = _visit_ab(mask, out, n, a, b, swap, check)
+        if n < 0:
+            return -1
+        prev = err
     return n
 
 

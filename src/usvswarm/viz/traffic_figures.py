@@ -112,10 +112,11 @@ def plot_ship_distance(result, metrics=None, *, figsize=(7.5, 4.0), dpi: float =
     t = np.asarray(result.t, float)
     dist, abeam, ahead = ship_distance_series(result)
     for s in range(rec.n_ships):
-        ax.plot(t, dist[:, s], color=_color(s), lw=1.0, label=f"{rec.names[s]}: hull to nearest USV")
+        name = rec.names[s]
+        ax.plot(t, dist[:, s], color=_color(s), lw=1.0, label=f"{name}: hull to nearest USV")
         # the domain's extent abeam and ahead (hull-to-boundary), for scale
-        ax.plot(t, abeam[:, s], color=_color(s), lw=0.8, ls=":", label=f"{rec.names[s]}: domain abeam")
-        ax.plot(t, ahead[:, s], color=_color(s), lw=0.6, ls="--", label=f"{rec.names[s]}: domain ahead")
+        ax.plot(t, abeam[:, s], color=_color(s), lw=0.8, ls=":", label=f"{name}: domain abeam")
+        ax.plot(t, ahead[:, s], color=_color(s), lw=0.6, ls="--", label=f"{name}: domain ahead")
     ax.set_yscale("symlog", linthresh=10.0)
     ax.set_ylim(bottom=0.0)
     ax.set_xlabel("time (s)")
