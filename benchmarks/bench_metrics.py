@@ -18,24 +18,20 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
 
 
-def _per_instant_pairs(positions, eta_m, collision_m) -> int:
-    """The pair metrics as computed before (a Python loop over the recorded instants)."""
-    from scipy.spatial import cKDTree
+def _per_instant_pairs(positions, eta_m, collision_m) -> None:
+    """The pair metrics as computed before (a Python loop over the recorded instants): the
+    reference kept in tests/unit/test_metrics_reference.py."""
+    import sys
 
-    T = positions.shape[0]
-    for k in range(T):
-        cKDTree(positions[k]).query(positions[k], k=2)
-    events = 0
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "unit"))
+    import test_metrics_reference as ref
+
+    ref._ref_pair_distance_stats(positions)
     for r in (2.0 * eta_m, collision_m):
-        previous: set = set()
-        for k in range(T):
-            pairs = cKDTree(positions[k]).query_pairs(r, output_type="ndarray")
-            current = set(map(tuple, pairs.tolist()))
-            events += len(current - previous)
-            previous = current
-    return events
+        ref._ref_count_pair_events(positions, r)
 
 
 def main(argv=None) -> None:

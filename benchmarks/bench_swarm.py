@@ -66,9 +66,8 @@ def _guidance_step_threaded(positions, velocities, headings, active, s_m, path_d
                                     current_en, vt_params, swarm_params, nb)
 
 
-@numba.njit(cache=True)
-def _limit_loop(positions, ptr, nbr, alpha, beta, two_eta, eps, out):
-    """Per-core limit: one sqrt and one divide per listed pair (plain numba, scalar IEEE)."""
+def _limit_loop_py(positions, ptr, nbr, alpha, beta, two_eta, eps, out):
+    """Per-core limit: one sqrt and one divide per listed pair, nothing else."""
     for i in range(positions.shape[0]):
         xi = positions[i, 0]
         yi = positions[i, 1]
@@ -86,24 +85,10 @@ def _limit_loop(positions, ptr, nbr, alpha, beta, two_eta, eps, out):
         out[i, 1] = sy
 
 
-@numba.njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
-def _limit_loop_simd(positions, ptr, nbr, alpha, beta, two_eta, eps, out):
-    """The same loop with the kernel's fastmath flags (vectorised with gathers)."""
-    for i in range(positions.shape[0]):
-        xi = positions[i, 0]
-        yi = positions[i, 1]
-        sx = 0.0
-        sy = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = nbr[k]
-            dx = xi - positions[j, 0]
-            dy = yi - positions[j, 1]
-            d = math.sqrt(dx * dx + dy * dy)
-            w = alpha - beta / max(d - two_eta, eps)
-            sx -= dx * w
-            sy -= dy * w
-        out[i, 0] = sx
-        out[i, 1] = sy
+# One loop, compiled twice (not cached: numba's cache would not tell the two flag sets apart):
+# plain numba (scalar IEEE) and with the kernel's fastmath flags (vectorised with gathers).
+_limit_loop = numba.njit(_limit_loop_py)
+_limit_loop_simd = numba.njit(fastmath=_FASTMATH, error_model="numpy")(_limit_loop_py)
 
 
 def numpy_reference(positions, p: SwarmParams) -> np.ndarray:

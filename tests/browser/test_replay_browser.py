@@ -22,9 +22,15 @@ def _assert_clean(p):
     assert p.requests == [p.url], p.requests  # nothing beyond the file itself
 
 
-def test_page_loads_offline_without_errors(synthetic_run, open_page):
+@pytest.fixture
+def replay(synthetic_run, open_page):
+    """(the synthetic run's replay.html opened offline, the run's info)."""
     root, info = synthetic_run
-    p = open_page(root / "replay.html")
+    return open_page(root / "replay.html"), info
+
+
+def test_page_loads_offline_without_errors(replay):
+    p, info = replay
     page = p.page
     assert page.evaluate("usvswarmReplay.n") == info["n"]
     assert page.evaluate("usvswarmReplay.frames") == len(info["t"])
@@ -39,9 +45,8 @@ def test_page_loads_offline_without_errors(synthetic_run, open_page):
     _assert_clean(p)
 
 
-def test_slider_changes_the_drawing_and_the_clock(synthetic_run, open_page):
-    root, _ = synthetic_run
-    p = open_page(root / "replay.html")
+def test_slider_changes_the_drawing_and_the_clock(replay):
+    p, _ = replay
     page = p.page
     before, clock0 = p.canvas_url(), page.inner_text("#clock")
     strip0 = p.canvas_url("#strip")
@@ -57,9 +62,8 @@ def test_slider_changes_the_drawing_and_the_clock(synthetic_run, open_page):
     _assert_clean(p)
 
 
-def test_play_advances_time_and_keyboard_controls(synthetic_run, open_page):
-    root, _ = synthetic_run
-    p = open_page(root / "replay.html")
+def test_play_advances_time_and_keyboard_controls(replay):
+    p, _ = replay
     page = p.page
     page.evaluate("usvswarmReplay.setSpeed(20)")
     t_start = page.evaluate("usvswarmReplay.time")
@@ -84,9 +88,8 @@ def test_play_advances_time_and_keyboard_controls(synthetic_run, open_page):
     _assert_clean(p)
 
 
-def test_zoom_and_pan_move_the_view(synthetic_run, open_page):
-    root, _ = synthetic_run
-    p = open_page(root / "replay.html")
+def test_zoom_and_pan_move_the_view(replay):
+    p, _ = replay
     page = p.page
     box = page.locator("#view").bounding_box()
     cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
@@ -106,9 +109,8 @@ def test_zoom_and_pan_move_the_view(synthetic_run, open_page):
     _assert_clean(p)
 
 
-def test_hover_shows_the_vehicle_tooltip(synthetic_run, open_page):
-    root, info = synthetic_run
-    p = open_page(root / "replay.html")
+def test_hover_shows_the_vehicle_tooltip(replay):
+    p, info = replay
     page = p.page
     page.evaluate("usvswarmReplay.setTime(50)")
     page.wait_for_timeout(50)
@@ -134,9 +136,8 @@ def test_hover_shows_the_vehicle_tooltip(synthetic_run, open_page):
     _assert_clean(p)
 
 
-def test_strip_click_jumps_to_that_instant(synthetic_run, open_page):
-    root, info = synthetic_run
-    p = open_page(root / "replay.html")
+def test_strip_click_jumps_to_that_instant(replay):
+    p, info = replay
     page = p.page
     box = page.locator("#strip").bounding_box()
     left, right = 60, 12  # the strip's plot margins (px)
@@ -147,9 +148,8 @@ def test_strip_click_jumps_to_that_instant(synthetic_run, open_page):
     _assert_clean(p)
 
 
-def test_ships_and_domains_are_drawn(synthetic_run, open_page):
-    root, _ = synthetic_run
-    p = open_page(root / "replay.html")
+def test_ships_and_domains_are_drawn(replay):
+    p, _ = replay
     page = p.page
     page.evaluate("usvswarmReplay.setTime(100)")  # ferry at (400, 120), heading north
     page.wait_for_timeout(50)

@@ -54,34 +54,24 @@ def test_plan_negative_resolution(tmp_path):
     assert_one_line_error(res, "-3")
 
 
-def test_plan_start_on_land(tmp_path):
+@pytest.mark.parametrize(
+    "land_cols,start,safety_m,needles",
+    [
+        (slice(0, 10), "5,20", "3", ("start", "land")),
+        (slice(0, 10), "11.5,20", "5", ("start", "from land")),  # reports the nearest point
+        (slice(18, 22), "5,20", "1", ("path",)),
+    ],
+    ids=["start-on-land", "start-in-safety-zone", "no-path"],
+)
+def test_plan_blocked(tmp_path, land_cols, start, safety_m, needles):
+    """A 40 x 40 m map with a land strip: start on land, in the safety zone, or cut off."""
     land = np.zeros((40, 40), bool)
-    land[:, :10] = True
+    land[:, land_cols] = True
     f = tmp_path / "m.npy"
     np.save(f, land)
-    res = run_cli("plan", "--map", str(f), "--resolution-m", "1", "--start", "5,20",
-                  "--goal", "35,20", "--safety-m", "3", "--out", str(tmp_path / "o"))
-    assert_one_line_error(res, "start", "land")
-
-
-def test_plan_start_in_safety_zone_reports_nearest(tmp_path):
-    land = np.zeros((40, 40), bool)
-    land[:, :10] = True
-    f = tmp_path / "m.npy"
-    np.save(f, land)
-    res = run_cli("plan", "--map", str(f), "--resolution-m", "1", "--start", "11.5,20",
-                  "--goal", "35,20", "--safety-m", "5", "--out", str(tmp_path / "o"))
-    assert_one_line_error(res, "start", "from land")
-
-
-def test_plan_no_path(tmp_path):
-    land = np.zeros((40, 40), bool)
-    land[:, 18:22] = True
-    f = tmp_path / "m.npy"
-    np.save(f, land)
-    res = run_cli("plan", "--map", str(f), "--resolution-m", "1", "--start", "5,20",
-                  "--goal", "35,20", "--safety-m", "1", "--out", str(tmp_path / "o"))
-    assert_one_line_error(res, "path")
+    res = run_cli("plan", "--map", str(f), "--resolution-m", "1", "--start", start,
+                  "--goal", "35,20", "--safety-m", safety_m, "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, *needles)
 
 
 @pytest.mark.parametrize("flag,value", [("--start", "abc"), ("--start-px", "1,2,3")])

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from scenario_text import open_water_toml
 
 from usvswarm.params.reference import ReferenceParams
 from usvswarm.params.sensing import BarrierParams, SafetyLaw, SensingParams
@@ -18,16 +19,7 @@ from usvswarm.sweep.axes import AXES, AXIS_BY_NAME
 from usvswarm.sweep.spec import sample_points
 from usvswarm.sweep.stats import distribution_groups, law_table, success_by
 
-SMALL = """
-name = "small"
-[map]
-source = "open-water"
-resolution_m = 2.0
-size_px = [120, 300]
-[planner]
-start_m = [30.0, 120.0]
-goal_m = [530.0, 120.0]
-safety_m = 0.0
+SMALL = open_water_toml((120, 300), (30.0, 120.0), (530.0, 120.0), """
 [initial]
 n_vehicles = 10
 formation = "grid"
@@ -47,7 +39,7 @@ seed = 4
 figures = false
 report = false
 export = false
-"""
+""", name="small")
 
 NON_DEFAULT = """
 [sensing]

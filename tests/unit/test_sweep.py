@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scenario_text import open_water_toml
 
 from usvswarm.errors import ScenarioError
 from usvswarm.sweep import (
@@ -31,21 +32,12 @@ from usvswarm.sweep import (
     wilson_interval,
 )
 
-TINY = """
-name = "tiny"
-[map]
-source = "open-water"
-resolution_m = 2.0
-size_px = [60, 60]
-[planner]
-start_m = [20.0, 20.0]
-goal_m = [100.0, 40.0]
-safety_m = 0.0
+TINY = open_water_toml((60, 60), (20.0, 20.0), (100.0, 40.0), """
 [vehicle]
 model = "kinematic"
 [sim]
 t_max_s = 30.0
-"""
+""", name="tiny")
 
 SWEEP = """
 name = "unit"

@@ -10,25 +10,17 @@ import time
 from pathlib import Path
 
 import cloudpickle
+from scenario_text import open_water_toml
 
 from usvswarm.sweep import load_runs, parse_sweep, run_sweep, seed_for
 
 # the fakes below travel to the worker processes by value
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
-TINY = """
-name = "tiny"
-[map]
-source = "open-water"
-resolution_m = 2.0
-size_px = [60, 60]
-[planner]
-start_m = [20.0, 20.0]
-goal_m = [100.0, 40.0]
-safety_m = 0.0
+TINY = open_water_toml((60, 60), (20.0, 20.0), (100.0, 40.0), """
 [vehicle]
 model = "kinematic"
-"""
+""", name="tiny")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scenario_text import open_water_toml
 
 from usvswarm.sweep import (
     AXES,
@@ -135,17 +136,7 @@ def test_plan_cache_shares_plans_and_maps():
     from usvswarm.scenario import Scenario, scenario_from_dict
     from usvswarm.sweep import worker
 
-    text = """
-[map]
-source = "open-water"
-resolution_m = 2.0
-size_px = [40, 40]
-[planner]
-start_m = [10.0, 10.0]
-goal_m = [60.0, 30.0]
-safety_m = 0.0
-current_aware = true
-"""
+    text = open_water_toml((40, 40), (10.0, 10.0), (60.0, 30.0), "current_aware = true\n")
     base = scenario_from_dict(tomllib.loads(text), "t.toml")
     assert isinstance(base, Scenario)
     worker._cached_plan.cache_clear()
@@ -166,16 +157,8 @@ def test_a_plan_that_fails_is_each_runs_error():
     from usvswarm.sweep import SweepRun, execute_run
     from usvswarm.sweep.worker import plan_task
 
-    base = scenario_from_dict(tomllib.loads("""
-[map]
-source = "open-water"
-resolution_m = 2.0
-size_px = [40, 40]
-[planner]
-start_m = [10.0, 10.0]
-goal_m = [10.5, 10.5]
-safety_m = 0.0
-"""), "t.toml")
+    base = scenario_from_dict(
+        tomllib.loads(open_water_toml((40, 40), (10.0, 10.0), (10.5, 10.5))), "t.toml")
     plan = plan_task(base)
     assert isinstance(plan, Exception) and "same cell" in str(plan)
     run = SweepRun("r0000", 0, (("n_vehicles", 2),), 0, 1, apply_axes(base, {"n_vehicles": 2}, 1))

@@ -9,19 +9,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from scenario_text import open_water_toml
 
 pytest.importorskip("usvswarm.sim.engine")
 
-TINY = """
-name = "tiny-open-water"
-[map]
-source = "open-water"
-resolution_m = 2.0
-size_px = [80, 80]
-[planner]
-start_m = [20.0, 40.0]
-goal_m = [120.0, 90.0]
-safety_m = 0.0
+TINY = open_water_toml((80, 80), (20.0, 40.0), (120.0, 90.0), """
 [vehicle]
 model = "kinematic"
 [initial]
@@ -29,7 +21,7 @@ spacing_m = 8.0
 [sim]
 t_max_s = 40.0
 gps_noise_m = 0.3
-"""
+""", name="tiny-open-water")
 
 SWEEP = """
 name = "tiny"
