@@ -1,6 +1,6 @@
 """Benchmark: metrics of a run against the run's own simulation, measured in the same process.
 
-Run:  python benchmarks/bench_metrics.py --repeats 5 [--vehicles 3]
+Run:  python benchmarks/bench_metrics.py --repeats 5 [--vehicles 3] [--cpu]
 
 Per repeat, as a user run does: plans the built-in Portsmouth scenario (a fresh path, so
 its nearest-point tables are built inside the first metrics call), simulates it
@@ -38,7 +38,10 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--vehicles", type=int, default=3)
+    ap.add_argument("--cpu", action="store_true",
+                    help="time with the process CPU clock (less disturbed by other jobs)")
     args = ap.parse_args(argv)
+    clock = time.process_time if args.cpu else time.perf_counter
 
     from usvswarm.metrics import compute_metrics, count_pair_events, pair_distance_stats
     from usvswarm.pipeline import plan_scenario, simulate_scenario
@@ -51,23 +54,23 @@ def main(argv=None) -> None:
     sim, first, met, pairs_new, pairs_old = [], [], [], [], []
     for _ in range(max(args.repeats, 1)):
         plan = plan_scenario(sc)
-        t0 = time.perf_counter()
+        t0 = clock()
         r = simulate_scenario(sc, plan)
-        t1 = time.perf_counter()
+        t1 = clock()
         compute_metrics(r, plan.grid, plan.path, eta_m=eta, collision_m=col)
-        t2 = time.perf_counter()
+        t2 = clock()
         again = []
         for _ in range(5):
-            t3 = time.perf_counter()
+            t3 = clock()
             compute_metrics(r, plan.grid, plan.path, eta_m=eta, collision_m=col)
-            again.append(time.perf_counter() - t3)
-        t4 = time.perf_counter()
+            again.append(clock() - t3)
+        t4 = clock()
         pair_distance_stats(r.positions)
         count_pair_events(r.positions, 2 * eta, count_initial=False)
         count_pair_events(r.positions, col)
-        t5 = time.perf_counter()
+        t5 = clock()
         _per_instant_pairs(r.positions, eta, col)
-        t6 = time.perf_counter()
+        t6 = clock()
         sim.append(t1 - t0)
         first.append(t2 - t1)
         met.append(statistics.median(again))
@@ -76,7 +79,8 @@ def main(argv=None) -> None:
     s, f, m = statistics.median(sim), statistics.median(first), statistics.median(met)
     pn, po = statistics.median(pairs_new), statistics.median(pairs_old)
     T, N = r.positions.shape[:2]
-    print(f"Portsmouth, N = {N}, T = {T} recorded instants, medians of {len(sim)}")
+    print(f"Portsmouth, N = {N}, T = {T} recorded instants, medians of {len(sim)}, "
+          f"{'process CPU' if args.cpu else 'wall'} clock")
     print(f"  simulation                     {1e3 * s:8.1f} ms")
     print(f"  compute_metrics, first call    {1e3 * f:8.1f} ms  = {f / s:6.1%} of the simulation (a run)")
     print(f"  compute_metrics, again         {1e3 * m:8.1f} ms  = {m / s:6.1%} (one plan, many runs)")
