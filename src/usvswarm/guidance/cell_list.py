@@ -22,23 +22,21 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from usvswarm.guidance.interaction import _span, _span_coincident
+from usvswarm.guidance.interaction import _span, _span_coincident, pair_params
 from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_ETA, SW_VISIBILITY
 from usvswarm.sensing.neighbours import build_cells as _build_cells
 from usvswarm.sensing.neighbours import row_range as _row_range
+from usvswarm.sensing.neighbours import stencil as _stencil
 
 
 @numba.njit(cache=True)
 def _cell_coincident(k, perm, xs, ys, caps, cxs, cys, ncx, ncy, start, sorted_keys, dense, prm):
     """Coincident-pair terms (rare path) of the vehicle in slot k over its 3 x 3 bins."""
-    cx = cxs[k]
-    cy = cys[k]
-    c0 = max(cx - 1, 0)
-    c1 = min(cx + 1, ncx - 1)
+    c0, c1, r0, r1 = _stencil(k, cxs, cys, ncx, ncy)
     sx = 0.0
     sy = 0.0
     eps = prm[SW_EPS]
-    for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
+    for row in range(r0, r1 + 1):
         lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
         gx, gy = _span_coincident(perm[k], k, xs[k], ys[k], lo, hi, xs, ys, caps, perm, prm[SW_ALPHA],
                                   prm[SW_BETA], 2.0 * prm[SW_ETA], eps * eps, eps)
@@ -72,25 +70,17 @@ def interaction_sum_cell_list(positions, active, swarm_params, out):
     perm, xs, ys, caps, act, cxs, cys, ncx, ncy, start, sorted_keys, dense = _cell_setup(
         positions, active, swarm_params, out
     )
-    alpha = swarm_params[SW_ALPHA]
-    beta = swarm_params[SW_BETA]
-    two_eta = 2.0 * swarm_params[SW_ETA]
-    r2 = swarm_params[SW_VISIBILITY] ** 2
-    eps = swarm_params[SW_EPS]
-    eps2 = eps * eps
+    alpha, beta, two_eta, r2, eps, eps2 = pair_params(swarm_params)
     for k in numba.prange(perm.shape[0]):
         if not act[k]:
             continue
         xi = xs[k]
         yi = ys[k]
-        cx = cxs[k]
-        cy = cys[k]
-        c0 = max(cx - 1, 0)
-        c1 = min(cx + 1, ncx - 1)
+        c0, c1, r0, r1 = _stencil(k, cxs, cys, ncx, ncy)
         sx = 0.0
         sy = 0.0
         nc = 0
-        for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
+        for row in range(r0, r1 + 1):
             lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
             gx, gy, c = _span(k, xi, yi, lo, hi, xs, ys, caps, alpha, beta, two_eta, r2, eps, eps2)
             sx += gx

@@ -63,6 +63,33 @@ def _coincident_term(i, j, dx, dy, d2, cap_j, alpha, beta, two_eta, eps):
     return -eps * ux * w, -eps * uy * w
 
 
+@numba.njit(cache=True, inline="always")
+def pair_params(swarm_params):
+    """(alpha, beta, 2 eta, R^2, eps, eps^2) of Eqs. (14), (17) from the packed parameters."""
+    eps = swarm_params[SW_EPS]
+    return (swarm_params[SW_ALPHA], swarm_params[SW_BETA], 2.0 * swarm_params[SW_ETA],
+            swarm_params[SW_VISIBILITY] ** 2, eps, eps * eps)
+
+
+@numba.njit(cache=True, inline="always")
+def g_weight(d2, cap, alpha, beta, two_eta, r2, eps, eps2):
+    """w of the pair term g(y) = -y w (Eqs. 14, 17) at |y|^2 = d2: alpha - beta / max(d -
+    2 eta, eps) capped at ``cap`` for eps <= d <= R, else 0 (branch-free: the sums over
+    candidates that call it vectorise)."""
+    d = math.sqrt(d2)
+    w = min(alpha - beta / max(d - two_eta, eps), cap)
+    return w if ((d2 <= r2) & (d2 >= eps2)) else 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def coincident_or_zero(i, j, dx, dy, cap, alpha, beta, two_eta, eps, eps2):
+    """:func:`_coincident_term` of the pair (i, j) if d < eps, else (0, 0)."""
+    d2 = dx * dx + dy * dy
+    if d2 < eps2:
+        return _coincident_term(i, j, dx, dy, d2, cap, alpha, beta, two_eta, eps)
+    return 0.0, 0.0
+
+
 @numba.njit(cache=True)
 def _caps(active):
     """Per-vehicle cap on the pair weight: +inf (active: full g) or 0 (inactive: repulsion only)."""
@@ -86,9 +113,7 @@ def _span(i, xi, yi, lo, hi, xs, ys, caps, alpha, beta, two_eta, r2, eps, eps2):
         dx = xi - xs[m]
         dy = yi - ys[m]
         d2 = dx * dx + dy * dy
-        d = math.sqrt(d2)
-        w = min(alpha - beta / max(d - two_eta, eps), caps[m])
-        w = w if ((d2 <= r2) & (d2 >= eps2)) else 0.0
+        w = g_weight(d2, caps[m], alpha, beta, two_eta, r2, eps, eps2)
         sx -= dx * w
         sy -= dy * w
         nc += d2 < eps2
@@ -101,13 +126,9 @@ def _span_coincident(i, k, xi, yi, lo, hi, xs, ys, caps, ids, alpha, beta, two_e
     sx = 0.0
     sy = 0.0
     for m in range(lo, hi):
-        if m == k:
-            continue
-        dx = xi - xs[m]
-        dy = yi - ys[m]
-        d2 = dx * dx + dy * dy
-        if d2 < eps2:
-            gx, gy = _coincident_term(i, ids[m], dx, dy, d2, caps[m], alpha, beta, two_eta, eps)
+        if m != k:
+            gx, gy = coincident_or_zero(i, ids[m], xi - xs[m], yi - ys[m], caps[m], alpha, beta,
+                                        two_eta, eps, eps2)
             sx += gx
             sy += gy
     return sx, sy
@@ -119,12 +140,7 @@ def interaction_sum_all_pairs(positions, active, swarm_params, out):
 
     Reference kernel. Inactive vehicles get S = 0; inactive neighbours only repel.
     """
-    alpha = swarm_params[SW_ALPHA]
-    beta = swarm_params[SW_BETA]
-    two_eta = 2.0 * swarm_params[SW_ETA]
-    r2 = swarm_params[SW_VISIBILITY] ** 2
-    eps = swarm_params[SW_EPS]
-    eps2 = eps * eps
+    alpha, beta, two_eta, r2, eps, eps2 = pair_params(swarm_params)
     n = positions.shape[0]
     caps = _caps(active)
     xs = np.ascontiguousarray(positions[:, 0])

@@ -53,16 +53,16 @@ changes a number (serial == threaded bit for bit).
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
 from usvswarm.guidance.cell_list import interaction_sum_cell_list
-from usvswarm.guidance.interaction import _FASTMATH, _coincident_term
-from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_ETA, SW_SKIN, SW_VISIBILITY
+from usvswarm.guidance.interaction import _FASTMATH, coincident_or_zero, g_weight, pair_params
+from usvswarm.params.guidance import SW_SKIN, SW_VISIBILITY
 from usvswarm.sensing.neighbours import build_cells as _build_cells
+from usvswarm.sensing.neighbours import moved_apart
 from usvswarm.sensing.neighbours import row_range as _row_range
+from usvswarm.sensing.neighbours import stencil as _stencil
 
 # indices of the state's info array
 I_BUILT_CAP = 0  #: capacity of the nbr array the current list lives in (-1: no list)
@@ -81,7 +81,6 @@ WINDOW_MAX_BUILDS = 8
 COOL_STEPS = 256
 #: rebuild margin: displacement threshold is skin/2 (1 - REBUILD_MARGIN)
 REBUILD_MARGIN = 1e-6
-_BLOCK = 1024
 
 
 def neighbour_state(n: int, capacity: int = 0):
@@ -155,11 +154,8 @@ def verlet_build(positions, active, swarm_params, nb):
     for k in range(nf):
         c = 0
         if act_s[k]:
-            cx = cxs[k]
-            cy = cys[k]
-            c0 = max(cx - 1, 0)
-            c1 = min(cx + 1, ncx - 1)
-            for row in range(max(cy - 1, 0), min(cy + 1, ncy - 1) + 1):
+            c0, c1, r0, r1 = _stencil(k, cxs, cys, ncx, ncy)
+            for row in range(r0, r1 + 1):
                 lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
                 c += hi - lo
         ptr[k + 1] = ptr[k] + c
@@ -169,12 +165,7 @@ def verlet_build(positions, active, swarm_params, nb):
     for k in numba.prange(nf):
         p = ptr[k]
         if act_s[k]:
-            cx = cxs[k]
-            cy = cys[k]
-            c0 = max(cx - 1, 0)
-            c1 = min(cx + 1, ncx - 1)
-            r0 = max(cy - 1, 0)
-            r1 = min(cy + 1, ncy - 1)
+            c0, c1, r0, r1 = _stencil(k, cxs, cys, ncx, ncy)
             for row in range(r0, r1 + 1):
                 lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
                 p = _fill_span(k, xs_s[k], ys_s[k], lo, hi, xs_s, ys_s, act_s, True, rc2, nbr, p)
@@ -217,28 +208,10 @@ def verlet_is_valid(positions, active, swarm_params, nb):
     if (info[I_BUILT_CAP] != nbr.shape[0] or ref.shape[0] != n or fpar[0] != r
             or fpar[1] != skin):
         return False
-    # common shift c: the mean displacement (serial sum: the same in every thread count)
-    mx = 0.0
-    my = 0.0
+    if moved_apart(positions, ref, 0.5 * skin * (1.0 - REBUILD_MARGIN)):
+        return False
     for i in range(n):
-        mx += positions[i, 0] - ref[i, 0]
-        my += positions[i, 1] - ref[i, 1]
-    mx /= max(n, 1)
-    my /= max(n, 1)
-    thr = 0.5 * skin * (1.0 - REBUILD_MARGIN)
-    thr2 = thr * thr
-    nblk = (n + _BLOCK - 1) // _BLOCK
-    moved = np.zeros(nblk, np.bool_)
-    for b in numba.prange(nblk):
-        f = False
-        for i in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
-            dx = positions[i, 0] - ref[i, 0] - mx
-            dy = positions[i, 1] - ref[i, 1] - my
-            f |= not (dx * dx + dy * dy <= thr2)  # NaN: moved
-            f |= active[i] != act_ref[i]
-        moved[b] = f
-    for b in range(nblk):
-        if moved[b]:
+        if active[i] != act_ref[i]:
             return False
     return True
 
@@ -255,9 +228,7 @@ def _list_span(xi, yi, lo, hi, nbr, xs, ys, cap, alpha, beta, two_eta, r2, eps, 
         dx = xi - xs[m]
         dy = yi - ys[m]
         d2 = dx * dx + dy * dy
-        d = math.sqrt(d2)
-        w = min(alpha - beta / max(d - two_eta, eps), cap)
-        w = w if ((d2 <= r2) & (d2 >= eps2)) else 0.0
+        w = g_weight(d2, cap, alpha, beta, two_eta, r2, eps, eps2)
         sx -= dx * w
         sy -= dy * w
         nc += d2 < eps2
@@ -271,13 +242,10 @@ def _list_coincident(i, xi, yi, lo, hi, nbr, xs, ys, perm, cap, alpha, beta, two
     sy = 0.0
     for q in range(lo, hi):
         m = nbr[q]
-        dx = xi - xs[m]
-        dy = yi - ys[m]
-        d2 = dx * dx + dy * dy
-        if d2 < eps2:
-            gx, gy = _coincident_term(i, perm[m], dx, dy, d2, cap, alpha, beta, two_eta, eps)
-            sx += gx
-            sy += gy
+        gx, gy = coincident_or_zero(i, perm[m], xi - xs[m], yi - ys[m], cap, alpha, beta, two_eta,
+                                    eps, eps2)
+        sx += gx
+        sy += gy
     return sx, sy
 
 
@@ -287,12 +255,7 @@ def verlet_sum(positions, active, swarm_params, out, nb):
     ref, act_ref, perm, ptr, pmid, pend, nbr, xs, ys, info, fpar = nb
     n = positions.shape[0]
     nf = info[I_NF]
-    alpha = swarm_params[SW_ALPHA]
-    beta = swarm_params[SW_BETA]
-    two_eta = 2.0 * swarm_params[SW_ETA]
-    r2 = swarm_params[SW_VISIBILITY] ** 2
-    eps = swarm_params[SW_EPS]
-    eps2 = eps * eps
+    alpha, beta, two_eta, r2, eps, eps2 = pair_params(swarm_params)
     if nf < n:
         out[:, :] = 0.0  # non-finite vehicles: S = 0
     for k in numba.prange(nf):

@@ -120,16 +120,58 @@ def row_range(row, c0, c1, ncx, start, sorted_keys, dense):
     return sparse_row_range(row, c0, c1, ncx, sorted_keys)
 
 
+_BLOCK = 1024
+
+
+@numba.njit(cache=True, inline="always")
+def moved_apart(positions, ref, threshold_m):
+    """True if some vehicle moved more than ``threshold_m`` from ``ref`` relative to the mean
+    displacement c (a common shift changes no distance: a pair's distance changed by at most
+    |D_i - c| + |D_j - c|), or a position is not finite: the rebuild rule of the Verlet
+    lists. The mean is a serial sum and the test runs in blocks, so thread count never
+    changes the answer."""
+    n = positions.shape[0]
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        mx += positions[i, 0] - ref[i, 0]
+        my += positions[i, 1] - ref[i, 1]
+    mx /= max(n, 1)
+    my /= max(n, 1)
+    thr2 = threshold_m * threshold_m
+    nblk = (n + _BLOCK - 1) // _BLOCK
+    moved = np.zeros(nblk, np.bool_)
+    for b in numba.prange(nblk):
+        f = False
+        for i in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
+            dx = positions[i, 0] - ref[i, 0] - mx
+            dy = positions[i, 1] - ref[i, 1] - my
+            f |= not (dx * dx + dy * dy <= thr2)  # NaN: moved
+        moved[b] = f
+    for b in range(nblk):
+        if moved[b]:
+            return True
+    return False
+
+
+@numba.njit(cache=True, inline="always")
+def stencil(k, cxs, cys, ncx, ncy):
+    """(c0, c1, r0, r1): the columns and rows of the 3 x 3 bins around slot k's bin, clipped
+    to the grid."""
+    cx = cxs[k]
+    cy = cys[k]
+    return max(cx - 1, 0), min(cx + 1, ncx - 1), max(cy - 1, 0), min(cy + 1, ncy - 1)
+
+
 @numba.njit(cache=True)
 def _scan(k, perm, xs, ys, cxs, cys, ncx, ncy, start, sorted_keys, dense, r2, out, at):
     """Neighbours of the vehicle in slot k within sqrt(r2): their count, and (at >= 0) their
     vehicle indices written to ``out[at:]``."""
     xi = xs[k]
     yi = ys[k]
-    c0 = max(cxs[k] - 1, 0)
-    c1 = min(cxs[k] + 1, ncx - 1)
+    c0, c1, r0, r1 = stencil(k, cxs, cys, ncx, ncy)
     m = 0
-    for row in range(max(cys[k] - 1, 0), min(cys[k] + 1, ncy - 1) + 1):
+    for row in range(r0, r1 + 1):
         lo, hi = row_range(row, c0, c1, ncx, start, sorted_keys, dense)
         for q in range(lo, hi):
             dx = xs[q] - xi

@@ -23,7 +23,7 @@ from usvswarm.params.sensing import BR_ITER, BR_RANGE, SN_DEAD_RECKONING, SN_PER
 from usvswarm.sensing.aggregate import aggregate_perceived
 from usvswarm.sensing.barrier import barrier_terms, constraints, project, screen_slots, violated
 from usvswarm.sensing.comm import RING, broadcast, perceive
-from usvswarm.sensing.neighbours import csr_within
+from usvswarm.sensing.neighbours import csr_within, moved_apart
 
 #: Verlet skin of the candidate list (m): rebuilt when a vehicle moved skin / 2 relative to
 #: the swarm's mean displacement
@@ -43,27 +43,6 @@ def workspace(n: int, comm_state=None):
 
 
 @numba.njit(cache=True)
-def _moved(true_pos, ref_pos, half_skin2):
-    """True if some vehicle moved more than the half skin relative to the swarm's mean
-    displacement since the last build (a common shift changes no distance; the rule of
-    :mod:`usvswarm.guidance.verlet`), or a position is not finite."""
-    n = true_pos.shape[0]
-    mx = 0.0
-    my = 0.0
-    for i in range(n):
-        mx += true_pos[i, 0] - ref_pos[i, 0]
-        my += true_pos[i, 1] - ref_pos[i, 1]
-    mx /= max(n, 1)
-    my /= max(n, 1)
-    for i in range(n):
-        dx = true_pos[i, 0] - ref_pos[i, 0] - mx
-        dy = true_pos[i, 1] - ref_pos[i, 1] - my
-        if not (dx * dx + dy * dy <= half_skin2):
-            return True
-    return False
-
-
-@numba.njit(cache=True)
 def candidate_list(true_pos, radius_m, ref_pos, built, offsets, index):
     """The CSR candidate list, rebuilt if needed (returns (offsets, index, rebuilt)).
 
@@ -71,7 +50,7 @@ def candidate_list(true_pos, radius_m, ref_pos, built, offsets, index):
     vehicle has moved more than ``SKIN_M / 2`` relative to the mean displacement, every
     pair within ``radius_m`` is among them.
     """
-    if built[0] and not _moved(true_pos, ref_pos, (0.5 * SKIN_M * (1.0 - 1e-6)) ** 2):
+    if built[0] and not moved_apart(true_pos, ref_pos, 0.5 * SKIN_M * (1.0 - 1e-6)):
         return offsets, index, False
     offsets, index = csr_within(true_pos, radius_m + SKIN_M)
     for i in range(true_pos.shape[0]):
