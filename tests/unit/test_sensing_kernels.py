@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from usvswarm.errors import ScenarioError
 from usvswarm.params.reference import ReferenceParams
 from usvswarm.params.sensing import BarrierParams, SensingParams, pair_sigma_m
-from usvswarm.sensing import barrier, comm, neighbours, rng
+from usvswarm.sensing import barrier, comm, neighbours, rng, stage
 from usvswarm.vehicles.reference import reference_state, shape_references
 
 
@@ -130,8 +130,8 @@ def _filter(pos, vel, vref, bp, ug=(0.0, 0.0), act=None, age=None):
     corr = np.zeros((idx.size, 2))
     out = vref.copy()
     for i in range(n):
-        barrier.constraints(i, off[i], off[i + 1], pos, vel, act, ug[0], ug[1], idx, p_pos,
-                            p_vel, p_age, p_ok, p_act, False, True, bp, cn)
+        barrier.constraints(i, off[i], off[i + 1], pos, vel, idx, p_pos, p_vel, p_age, p_ok,
+                            p_act, ug[0], ug[1], True, bp, cn)
         out[i] = barrier.project(vref[i, 0], vref[i, 1], off[i], off[i + 1], cn, corr,
                                  int(bp[barrier.BR_ITER]))[:2]
     return out, cn
@@ -245,7 +245,7 @@ def test_shaped_heading_converges_to_a_constant_reference():
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(2, 30), st.integers(0, 2**31), st.booleans(), st.floats(0.0, 3.0))
-def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, direct, lag):
+def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
     """violated() (the vectorised screen) is True whenever some half-plane of constraints()
     is broken (what project() tests first), and False unless one is within rounding of
     broken, with ideal sensing and with perceived (aged, lost) neighbours."""
@@ -260,17 +260,20 @@ def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, direct, lag):
     p_age = g.uniform(0, 2, idx.size)
     p_ok = g.uniform(size=idx.size) > 0.1
     p_act = act[idx]
+    if ideal:  # each candidate where it measures itself, heard now
+        stage.fill_direct(pos, vel, act, idx, p_pos, p_vel, p_age, p_ok, p_act)
+        assert p_ok.all() and not p_age.any() and np.array_equal(p_pos, pos[idx])
     cn = np.zeros((idx.size, 4))
     ug = g.normal(0, 1, 2)
     for i in range(n):
         v = g.normal(0, 1, 2)
         lo, hi = off[i], off[i + 1]
-        barrier.constraints(i, lo, hi, pos, vel, act, ug[0], ug[1], idx, p_pos, p_vel, p_age,
-                            p_ok, p_act, direct, True, bp, cn)
+        barrier.constraints(i, lo, hi, pos, vel, idx, p_pos, p_vel, p_age, p_ok, p_act, ug[0],
+                            ug[1], True, bp, cn)
         rows = cn[lo:hi][cn[lo:hi, 3] != 0]
         slack = rows[:, :2] @ v - rows[:, 2]  # < 0: broken
-        got = barrier.violated(i, v[0], v[1], lo, hi, pos, vel, act, ug[0], ug[1], idx, p_pos,
-                               p_vel, p_age, p_ok, p_act, direct, True, bp)
+        got = barrier.violated(i, v[0], v[1], lo, hi, pos, vel, p_pos, p_vel, p_age, p_ok, p_act,
+                               ug[0], ug[1], True, bp)
         if np.any(slack < 0):
             assert got
         elif not got:
@@ -286,7 +289,6 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     changes exactly the references the filter over its own CSR list changes, to the bit."""
     from usvswarm.guidance.verlet import I_NF, neighbour_state, verlet_build
     from usvswarm.params.guidance import SwarmParams
-    from usvswarm.sensing import stage
 
     g = np.random.default_rng(seed)
     side = 6.0 * math.sqrt(n)
@@ -310,10 +312,13 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
                                       nb[6], nb[9][I_NF], bp, sw, s, h, acted)
         else:
             off, idx = neighbours.csr_within(meas, 15.0)
-            e2, e1, eb = np.empty((0, 2)), np.empty(0), np.empty(0, bool)
-            stage.barrier_stage(meas, vel, act, 0.8, 0.1, cur, True, off, idx, e2, e2, e1, eb,
-                                eb, True, SensingParams().as_array(), bp, sw,
-                                np.empty((idx.size, 4)), np.empty((idx.size, 2)), s, h, acted)
+            k = idx.size
+            p = (np.empty((k, 2)), np.empty((k, 2)), np.empty(k), np.empty(k, bool),
+                 np.empty(k, bool))
+            stage.fill_direct(meas, vel, act, idx, *p)
+            stage.barrier_stage(meas, vel, act, 0.8, 0.1, cur, True, off, idx, *p,
+                                SensingParams().as_array(), bp, sw, np.empty((k, 4)),
+                                np.empty((k, 2)), s, h, acted)
         out.append((s, h, acted))
     assert np.array_equal(out[0][2], out[1][2])
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

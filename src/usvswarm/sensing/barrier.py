@@ -74,31 +74,25 @@ def barrier_terms(barrier):
 
 
 @numba.njit(cache=True, inline="always")
-def constraints(i, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age, p_ok,
-                p_act, direct, dead_reckoning, barrier, cn):
-    """Half-planes n . v >= b of vehicle i against its candidates ``index[lo:hi]`` into
-    ``cn[e] = (n_x, n_y, b, on)``; returns how many are on.
-
-    ``direct``: ideal sensing, neighbour j is where it measures itself (``meas[j]``,
-    ``vel[j]``, ``active[j]``, age 0) and the ``p_*`` arrays are not read.
-    """
+def constraints(i, lo, hi, meas, vel, index, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy,
+                dead_reckoning, barrier, cn):
+    """Half-planes n . v >= b of vehicle i against its candidates e in [lo, hi) (vehicle
+    ``index[e]``, known to i as ``p_*[e]``: position, velocity, age, heard at all, active;
+    see :func:`usvswarm.sensing.stage.fill_direct` for ideal sensing) into
+    ``cn[e] = (n_x, n_y, b, on)``; returns how many are on."""
     rng2, lag, gain, base, dv = barrier_terms(barrier)
     m = 0
     for e in range(lo, hi):
         cn[e, 3] = 0.0
-        j = index[e]
-        if direct:
-            ok, qx, qy, ux, uy, age, act = True, meas[j, 0], meas[j, 1], vel[j, 0], vel[j, 1], 0.0, active[j]
-        else:
-            ok, qx, qy, ux, uy = p_ok[e], p_pos[e, 0], p_pos[e, 1], p_vel[e, 0], p_vel[e, 1]
-            age, act = p_age[e], p_act[e]
-        rx = meas[i, 0] - qx
-        ry = meas[i, 1] - qy
-        if not ok or rx * rx + ry * ry > rng2:
+        ux = p_vel[e, 0]
+        uy = p_vel[e, 1]
+        rx = meas[i, 0] - p_pos[e, 0]
+        ry = meas[i, 1] - p_pos[e, 1]
+        if not p_ok[e] or rx * rx + ry * ry > rng2:
             continue
-        nx, ny, b = _half_plane(rx, ry, vel[i, 0] - ux, vel[i, 1] - uy, ux, uy, age, act,
-                                1.0 if i < j else -1.0, ugx, ugy, lag, gain, base, dv,
-                                dead_reckoning)
+        nx, ny, b = _half_plane(rx, ry, vel[i, 0] - ux, vel[i, 1] - uy, ux, uy, p_age[e],
+                                p_act[e], 1.0 if i < index[e] else -1.0, ugx, ugy, lag, gain,
+                                base, dv, dead_reckoning)
         cn[e, 0] = nx
         cn[e, 1] = ny
         cn[e, 2] = b
@@ -133,28 +127,10 @@ def _maybe_broken(rx, ry, wx, wy, ux, uy, age, act, vx, vy, ugx, ugy, rng2, lag,
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _screen_direct(i, vx, vy, lo, hi, index, meas, vel, active, ugx, ugy, rng2, lag, gain,
-                   base):
-    """How many half-planes of vehicle i (candidates ``index[lo:hi]``, ideal sensing) the
+def _screen(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy, rng2, lag,
+            gain, base, dv, dead_reckoning):
+    """How many half-planes of vehicle i (candidates [lo, hi) as it knows them, ``p_*``) the
     reference (vx, vy) may break (:func:`_maybe_broken`)."""
-    mx = meas[i, 0]
-    my = meas[i, 1]
-    vix = vel[i, 0]
-    viy = vel[i, 1]
-    c = 0
-    for e in range(lo, hi):
-        j = index[e]
-        ux = vel[j, 0]
-        uy = vel[j, 1]
-        c += _maybe_broken(mx - meas[j, 0], my - meas[j, 1], vix - ux, viy - uy, ux, uy, 0.0,
-                           active[j], vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
-    return c
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _screen_perceived(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy,
-                      rng2, lag, gain, base, dv, dead_reckoning):
-    """:func:`_screen_direct` over what vehicle i perceives of its candidates (``p_*``)."""
     mx = meas[i, 0]
     my = meas[i, 1]
     vix = vel[i, 0]
@@ -191,7 +167,7 @@ def _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, 
 @numba.njit(cache=True, error_model="numpy")
 def screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, lag, gain,
                  base):
-    """:func:`_screen_direct` for the vehicle in slot k of a slot-ordered candidate list
+    """The screen of :func:`violated` for the vehicle in slot k of a slot-ordered candidate list
     (``nbr[lo:hi]`` slots; ``st`` (slots, 4) = measured x, y, v_x, v_y and ``acts`` the
     activity by slot, one cache line per candidate; ``all_active``: no lost vehicle, so
     ``acts`` is not read): the guidance's Verlet list, read by the filter with ideal
@@ -204,20 +180,15 @@ def screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, l
 
 
 @numba.njit(cache=True, inline="always")
-def violated(i, vx, vy, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age, p_ok,
-             p_act, direct, dead_reckoning, barrier):
+def violated(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy,
+             dead_reckoning, barrier):
     """True if the reference (vx, vy) of vehicle i may break one of its half-planes (those
-    of :func:`constraints` over ``index[lo:hi]``; to rounding, see :func:`_maybe_broken`),
-    with nothing written: most vehicles, most steps, need no filtering, and this screen is
-    one vectorised pass over the candidates; :func:`project` then tests exactly."""
+    of :func:`constraints` over [lo, hi); to rounding, see :func:`_maybe_broken`), with
+    nothing written: most vehicles, most steps, need no filtering, and this screen is one
+    vectorised pass over the candidates; :func:`project` then tests exactly."""
     rng2, lag, gain, base, dv = barrier_terms(barrier)
-    if direct:
-        c = _screen_direct(i, vx, vy, lo, hi, index, meas, vel, active, ugx, ugy, rng2, lag,
-                           gain, base)
-    else:
-        c = _screen_perceived(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act,
-                              ugx, ugy, rng2, lag, gain, base, dv, dead_reckoning)
-    return c > 0
+    return _screen(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy,
+                   rng2, lag, gain, base, dv, dead_reckoning) > 0
 
 
 @numba.njit(cache=True, inline="always")

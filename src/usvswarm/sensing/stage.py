@@ -68,20 +68,33 @@ def no_lists(n):
             np.empty((0, 4)), np.empty((0, 2)))
 
 
+@numba.njit(cache=True, inline="always")
+def fill_direct(meas, vel, active, index, p_pos, p_vel, p_age, p_ok, p_act):
+    """What each vehicle knows of each candidate ``index[e]`` with ideal sensing: where it
+    measures itself, heard now (age 0), its activity."""
+    for e in numba.prange(index.shape[0]):
+        j = index[e]
+        p_pos[e, 0] = meas[j, 0]
+        p_pos[e, 1] = meas[j, 1]
+        p_vel[e, 0] = vel[j, 0]
+        p_vel[e, 1] = vel[j, 1]
+        p_age[e] = 0.0
+        p_ok[e] = True
+        p_act[e] = active[j]
+
+
 @numba.njit(cache=True)
-def staged_lists(true_pos, radius_m, ws, perceiving, lists):
+def staged_lists(true_pos, radius_m, ws, lists):
     """The candidate list (:func:`candidate_list`) and the arrays sized by it: what each
-    vehicle perceives of each candidate (``perceiving``; else empty) and the filter's
-    constraint rows; ``lists`` as :func:`no_lists`, returned unchanged if not rebuilt."""
+    vehicle knows of each candidate and the filter's constraint rows; ``lists`` as
+    :func:`no_lists`, returned unchanged if not rebuilt."""
     offsets, index, rebuilt = candidate_list(true_pos, radius_m, ws[0], ws[1], lists[0],
                                              lists[1])
     if not rebuilt:
         return lists
     ne = index.shape[0]
-    np_ = ne if perceiving else 0
-    return (offsets, index, np.empty((np_, 2)), np.empty((np_, 2)), np.empty(np_),
-            np.empty(np_, np.bool_), np.empty(np_, np.bool_), np.empty((ne, 4)),
-            np.empty((ne, 2)))
+    return (offsets, index, np.empty((ne, 2)), np.empty((ne, 2)), np.empty(ne),
+            np.empty(ne, np.bool_), np.empty(ne, np.bool_), np.empty((ne, 4)), np.empty((ne, 2)))
 
 
 @numba.njit(cache=True, inline="always")
@@ -92,7 +105,7 @@ def perceive_stage(t, seed, true_pos, meas, vel, active, flags, sensing, swarm_p
     count = ws[3]
     nxt = ws[4]
     if not flags[F_PERCEIVE]:
-        return  # ideal sensing: neighbours are read directly (``direct`` constraints)
+        return  # ideal sensing: the filter reads the candidates directly (fill_direct)
     if flags[F_COMM]:
         broadcast(t, meas, vel, active, sensing[SN_PERIOD], ring, count, nxt)
     perceive(t, seed, true_pos, meas, vel, active, offsets, index, sensing, ring, count,
@@ -112,13 +125,12 @@ def _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp):
 
 
 @numba.njit(cache=True, inline="always")
-def _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel,
-                p_age, p_ok, p_act, direct, dr, barrier, vmax, cn, corr, speed_ref,
-                heading_ref):
-    """Project vehicle i's reference on its half-planes (candidates ``index[lo:hi]``,
-    constraint rows ``cn[lo:hi]``) and rewrite its speed and heading; True if it changed."""
-    m = constraints(i, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age, p_ok,
-                    p_act, direct, dr, barrier, cn)
+def _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, ugx, ugy, index, p_pos, p_vel, p_age,
+                p_ok, p_act, dr, barrier, vmax, cn, corr, speed_ref, heading_ref):
+    """Project vehicle i's reference on its half-planes (candidates [lo, hi), constraint
+    rows ``cn[lo:hi]``) and rewrite its speed and heading; True if it changed."""
+    m = constraints(i, lo, hi, meas, vel, index, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy, dr,
+                    barrier, cn)
     if m == 0:
         return False
     fx, fy, changed = project(vx, vy, lo, hi, cn, corr, int(barrier[BR_ITER]))
@@ -135,10 +147,11 @@ def _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, active, ugx, ugy, index, p
 
 @numba.njit(cache=True, inline="always")
 def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos, p_vel, p_age,
-                  p_ok, p_act, direct, sensing, barrier, swarm_params, cn, corr, speed_ref,
-                  heading_ref, acted):
-    """Filter each active vehicle's velocity reference over the CSR candidate list; rewrite
-    its speed and heading.
+                  p_ok, p_act, sensing, barrier, swarm_params, cn, corr, speed_ref, heading_ref,
+                  acted):
+    """Filter each active vehicle's velocity reference over the CSR candidate list (what
+    each vehicle knows of each candidate: ``p_*``, from :func:`perceive_stage` or
+    :func:`fill_direct`); rewrite its speed and heading.
 
     The reference is rebuilt as a ground velocity (speed_ref along heading_ref, plus the
     current when guidance compensates it), screened (:func:`~usvswarm.sensing.barrier.violated`:
@@ -156,11 +169,11 @@ def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos,
         vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
         lo = offsets[i]
         hi = offsets[i + 1]
-        if violated(i, vx, vy, lo, hi, meas, vel, active, ugx, ugy, index, p_pos, p_vel, p_age,
-                    p_ok, p_act, direct, dr, barrier):
-            acted[i] = _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, active, ugx, ugy, index,
-                                   p_pos, p_vel, p_age, p_ok, p_act, direct, dr, barrier, vmax,
-                                   cn, corr, speed_ref, heading_ref)
+        if violated(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy, dr,
+                    barrier):
+            acted[i] = _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, ugx, ugy, index, p_pos,
+                                   p_vel, p_age, p_ok, p_act, dr, barrier, vmax, cn, corr,
+                                   speed_ref, heading_ref)
 
 
 @numba.njit(cache=True, inline="always")
@@ -242,9 +255,6 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pend,
     for i in range(n):
         acted[i] = False
         all_active &= active[i]
-    no_f = np.empty((0, 2))
-    no_a = np.empty(0)
-    no_b = np.empty(0, np.bool_)
     for k in numba.prange(nf):
         i = perm[k]
         if not active[i]:
@@ -255,12 +265,14 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pend,
                         rng2, lag, gain, base) == 0:
             continue
         vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
-        ids = np.empty(hi - lo, np.int64)
+        m = hi - lo
+        ids = np.empty(m, np.int64)
         for q in range(lo, hi):
             ids[q - lo] = perm[nbr[q]]
         ids.sort()  # the CSR list's order: the same cyclic projection, the same numbers
-        cn = np.empty((hi - lo, 4))
-        corr = np.empty((hi - lo, 2))
-        acted[i] = _filter_one(i, vx, vy, cx, cy, 0, hi - lo, meas, vel, active, ugx, ugy, ids,
-                               no_f, no_f, no_a, no_b, no_b, True, False, barrier, vmax, cn,
-                               corr, speed_ref, heading_ref)
+        p_pos, p_vel, p_age, p_ok, p_act = (np.empty((m, 2)), np.empty((m, 2)), np.empty(m),
+                                            np.empty(m, np.bool_), np.empty(m, np.bool_))
+        fill_direct(meas, vel, active, ids, p_pos, p_vel, p_age, p_ok, p_act)
+        acted[i] = _filter_one(i, vx, vy, cx, cy, 0, m, meas, vel, ugx, ugy, ids, p_pos, p_vel,
+                               p_age, p_ok, p_act, False, barrier, vmax, np.empty((m, 4)),
+                               np.empty((m, 2)), speed_ref, heading_ref)

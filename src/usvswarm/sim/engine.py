@@ -65,6 +65,7 @@ from usvswarm.sensing.stage import (
     F_PERCEIVE,
     barrier_stage,
     barrier_stage_slots,
+    fill_direct,
     no_lists,
     perceive_stage,
     slots_cover,
@@ -148,7 +149,7 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
                 meas[i, 0] += noise[j, i, 0]
                 meas[i, 1] += noise[j, i, 1]
         if flags[F_PERCEIVE]:
-            lists = staged_lists(state[:, 0:2], radius[0], ws, True, lists)
+            lists = staged_lists(state[:, 0:2], radius[0], ws, lists)
             offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
             perceive_stage(t, seed[0], state[:, 0:2], meas, vel, active, flags, sn_p, sw_p, ws,
                            offsets, index, p_pos, p_vel, p_age, p_ok, p_act, s_given)
@@ -176,12 +177,14 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
                 barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3],
                                     nb[5], nb[6], nb[9][I_NF], br_p, sw_p, sref, href, acted)
             else:
-                if not flags[F_PERCEIVE]:
-                    lists = staged_lists(state[:, 0:2], radius[0], ws, False, lists)
+                if not flags[F_PERCEIVE]:  # ideal sensing: each candidate as it measures itself
+                    lists = staged_lists(state[:, 0:2], radius[0], ws, lists)
+                    offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
+                    fill_direct(meas, vel, active, index, p_pos, p_vel, p_age, p_ok, p_act)
                 offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
                 barrier_stage(meas, vel, active, ugx, ugy, cur12, comp, offsets, index, p_pos,
-                              p_vel, p_age, p_ok, p_act, not flags[F_PERCEIVE], sn_p, br_p,
-                              sw_p, cn, corr, sref, href, acted)
+                              p_vel, p_age, p_ok, p_act, sn_p, br_p, sw_p, cn, corr, sref, href,
+                              acted)
             for i in numba.prange(n):
                 acted_since[i] |= acted[i]
         if shaping:
