@@ -309,7 +309,8 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
         s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
         if slots:
             stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[5],
-                                      nb[6], nb[9][I_NF], bp, sw, s, h, acted)
+                                      nb[6], nb[9][I_NF], bp, sw, s, h, acted,
+                                      stage.workspace(n))
         else:
             off, idx = neighbours.csr_within(meas, 15.0)
             k = idx.size

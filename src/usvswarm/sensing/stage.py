@@ -34,12 +34,13 @@ F_PERCEIVE, F_BARRIER, F_COMM, F_NFLAGS = 0, 1, 2, 3
 
 def workspace(n: int, comm_state=None):
     """Engine-owned arrays: (ref_pos (N,2), built (1,) bool, ring, count, next_send,
-    barrier_acted (N,) bool: the filter changed the reference since the last record)."""
+    barrier_acted (N,) bool: the filter changed the reference since the last record, and the
+    scratch of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), v_ref (N,2))."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
-            np.zeros(n, np.bool_))
+            np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.empty((n, 2)))
 
 
 @numba.njit(cache=True)
@@ -226,20 +227,21 @@ def sincos(x):
 
 @numba.njit(cache=True, inline="always")
 def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pend, nbr, nf,
-                        barrier, swarm_params, speed_ref, heading_ref, acted):
+                        barrier, swarm_params, speed_ref, heading_ref, acted, ws):
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
     vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``), when
     :func:`slots_cover` holds: no candidate list of its own. Measured positions,
     velocities and activity are gathered by slot for the screen
     (:func:`~usvswarm.sensing.barrier.screen_slots`); a vehicle it flags is filtered
-    exactly on its own candidates, as :func:`barrier_stage` would."""
+    exactly on its own candidates, as :func:`barrier_stage` would. ``ws``: the engine's
+    work space (:func:`workspace`), whose scratch arrays it uses."""
     vmax = swarm_params[SW_SPEED_MAX]
     stride = 0 if cur.shape[0] == 1 else 1
     rng2, lag, gain, base, _ = barrier_terms(barrier)
     n = meas.shape[0]
-    st = np.empty((nf, 4))
-    acts = np.empty(nf, np.bool_)
-    vref = np.empty((n, 2))  # the references as ground velocities, for the screen only
+    st = ws[6]  # measured x, y, v_x, v_y by slot (one cache line per candidate)
+    acts = ws[7]
+    vref = ws[8]  # the references as ground velocities, for the screen only
     for i in numba.prange(n):
         sn, cs = sincos(heading_ref[i])
         vref[i, 0] = speed_ref[i] * cs + (cur[i * stride, 0] if comp else 0.0)
