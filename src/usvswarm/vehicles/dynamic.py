@@ -68,6 +68,9 @@ integrators: they coast, decay and drift with the current.
 from __future__ import annotations
 
 import math
+import struct
+from decimal import Decimal
+from fractions import Fraction
 
 import numba
 import numpy as np
@@ -107,11 +110,6 @@ from usvswarm.params.vehicles import (  # noqa: F401 - P_* re-exported for the k
 )
 from usvswarm.vehicles.kinematic import (
     COL_PSI,
-    COL_R,
-    COL_U,
-    COL_V,
-    COL_X,
-    COL_Y,
     _wrap,
     current_stride,
 )
@@ -129,30 +127,103 @@ __all__ = [
 
 COL_N_PORT, COL_N_STBD, COL_Z_PSI, COL_Z_U = 6, 7, 8, 9
 OTTER_NX = 10
-#: vehicles advanced together, sub-step by sub-step, so their work interleaves
+#: vehicles advanced together, sub-step by sub-step, in a block-local buffer of columns:
+#: the vehicle loop over it has no branches, so LLVM runs it on SIMD lanes (one vehicle
+#: per lane; every lane does the same operations, so the numbers do not depend on the lane)
 OTTER_BLOCK = 32
+_LANES = 4  # a block's vehicle loop runs over a multiple of this (padded with idle vehicles)
+# rows of the block buffer (each OTTER_BLOCK long): the 10 state columns, then the inputs
+_B_UREF, _B_PSIREF, _B_CE, _B_CN, _B_ON = 10, 11, 12, 13, 14
+_B_ROWS = 15
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+_TWO_OVER_PI = 2.0 / math.pi
+
+
+def _leading_bits(x, bits):
+    """``x`` with all but its leading ``bits`` significant bits cleared (float64)."""
+    mask = ~((1 << (53 - bits)) - 1)
+    return struct.unpack("<d", struct.pack("<Q", struct.unpack("<Q", struct.pack("<d", x))[0]
+                                            & mask))[0]
+
+
+def _pio2_split():
+    """pi/2 = _PIO2_HI + _PIO2_MID + _PIO2_LO (Cody-Waite, from 50 decimals of pi): HI and
+    MID keep 33 bits each, so k HI, k MID and x - k HI are exact for a heading's small k."""
+    pio2 = Fraction(Decimal("1.57079632679489661923132169163975144209858469968755"))
+    hi = _leading_bits(float(pio2), 33)
+    mid = _leading_bits(float(pio2 - Fraction(hi)), 33)
+    return hi, mid, float(pio2 - Fraction(hi) - Fraction(mid))
+
+
+_PIO2_HI, _PIO2_MID, _PIO2_LO = _pio2_split()
+# Taylor coefficients of sin (x^3 .. x^17) and cos (x^4 .. x^16); on |x| <= pi/4 the first
+# omitted terms are below 1e-19 and 3e-18
+_S3, _S5, _S7, _S9, _S11, _S13, _S15, _S17 = [(-1) ** k / math.factorial(2 * k + 1)
+                                              for k in range(1, 9)]
+_C4, _C6, _C8, _C10, _C12, _C14, _C16 = [(-1) ** k / math.factorial(2 * k) for k in range(2, 9)]
+
+
+@numba.njit(cache=True, inline="always")
+def _sincos(x):
+    """(sin x, cos x) without branches, within about 1 ulp for |x| < 2^20 (rad).
+
+    x = k pi/2 + x_r with k = rint(2 x / pi), |x_r| <= pi/4 (x_r to about 1 ulp also next
+    to a multiple of pi/2); sin and cos of x_r by their
+    Taylor series (Horner), cos as 1 - x_r^2/2 with the rounding error of that difference
+    added back; the quadrant k mod 4 swaps and negates them."""
+    k = np.rint(x * _TWO_OVER_PI)
+    y = x - k * _PIO2_HI  # exact
+    k_mid = k * _PIO2_MID  # exact
+    t = y - k_mid
+    xr = t + (((y - t) - k_mid) - k * _PIO2_LO)  # the rounding error of t added back
+    z = xr * xr
+    s = xr + xr * z * (_S3 + z * (_S5 + z * (_S7 + z * (_S9 + z * (_S11 + z * (
+        _S13 + z * (_S15 + z * _S17)))))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (_C4 + z * (_C6 + z * (_C8 + z * (_C10 + z * (
+        _C12 + z * (_C14 + z * _C16)))))))
+    quad = k - 4.0 * np.floor(0.25 * k)  # 0, 1, 2, 3
+    odd = (quad == 1.0) | (quad == 3.0)
+    sn = c if odd else s
+    cs = s if odd else c
+    sn = -sn if quad >= 2.0 else sn
+    cs = -cs if (quad == 1.0) | (quad == 2.0) else cs
+    return sn, cs
+
+
+@numba.njit(cache=True, inline="always")
+def _wrap_near(a):
+    """``_wrap`` (to [-pi, pi)) without branches, bit for bit equal to it for |a| < 3 pi:
+    there ``(a + pi) % 2 pi`` is ``a + pi - 2 pi`` (exact) or ``a + pi + 2 pi``."""
+    t = a + PI
+    w = (t - TWO_PI) - PI if t >= TWO_PI else (t + TWO_PI) - PI
+    return a if (a >= -PI) & (a < PI) else w
+
 
 @numba.njit(cache=True, inline="always")
 def _thrust(n, k_pos, k_neg):
     """Propeller thrust T = k n |n| (N), k_pos forward, k_neg reverse (PVS)."""
-    if n > 0.0:
-        return k_pos * n * n
-    return -k_neg * n * n
+    k = k_pos if n > 0.0 else -k_neg
+    return k * n * n
 
 
 @numba.njit(cache=True, inline="always")
 def _shaft_speed(t, inv_k_pos, inv_k_neg):
     """Inverse of ``_thrust``: n = sign(T) sqrt(|T| / k) (rad/s), given 1 / k."""
-    if t >= 0.0:
-        return math.sqrt(t * inv_k_pos)
-    return -math.sqrt(-t * inv_k_neg)
+    fwd = t >= 0.0
+    s = math.sqrt((t if fwd else -t) * (inv_k_pos if fwd else inv_k_neg))
+    return s if fwd else -s
 
 
 @numba.njit(cache=True, inline="always")
 def _crossflow_piece(a, b, v, r):
     """(int |w| w dx, int x |w| w dx) over [a, b] where w = v + r x keeps one sign.
 
-    Both integrands are cubic or lower there, so 2-point Gauss-Legendre is exact.
+    Both integrands are cubic or lower there, so 2-point Gauss-Legendre is exact; a = b
+    gives (0, 0).
     """
     mid = 0.5 * (a + b)
     half = 0.5 * (b - a)
@@ -167,24 +238,19 @@ def _crossflow_piece(a, b, v, r):
 
 
 @numba.njit(cache=True, inline="always")
-def _crossflow(v, r, length, n_strips):
-    """Strip-theory cross-flow integrals (F21 Ch. 6) over the hull x in [-L/2, L/2]:
-    (int |v + x r| (v + x r) dx, int x |v + x r| (v + x r) dx).
+def _crossflow_exact(v, r, a):
+    """Exact cross-flow integrals over [a, -a] without branches: split at the sign change
+    x0 = -v / r of v + x r when it lies inside, else at x0 = a (an empty first piece)."""
+    x0 = -v / (r if r != 0.0 else 1.0)
+    x0 = x0 if (r != 0.0) & (a < x0) & (x0 < -a) else a
+    y1, n1 = _crossflow_piece(a, x0, v, r)
+    y2, n2 = _crossflow_piece(x0, -a, v, r)
+    return y1 + y2, n1 + n2
 
-    ``n_strips`` = 0: exact (split where v + x r changes sign, Gauss-Legendre per piece);
-    ``n_strips`` >= 1: midpoint rule over that many strips (not PVS's sum, which takes 21
-    points from -L/2 to L/2 inclusive, each weighted L/20).
-    """
-    a = -0.5 * length
-    b = 0.5 * length
-    if n_strips == 0:
-        if r != 0.0:
-            x0 = -v / r
-            if a < x0 < b:
-                y1, n1 = _crossflow_piece(a, x0, v, r)
-                y2, n2 = _crossflow_piece(x0, b, v, r)
-                return y1 + y2, n1 + n2
-        return _crossflow_piece(a, b, v, r)
+
+@numba.njit(cache=True, inline="always")
+def _crossflow_strips(v, r, a, length, n_strips):
+    """Midpoint rule over ``n_strips`` strips of the cross-flow integrals over [a, -a]."""
     dx = length / n_strips
     yh = 0.0
     nh = 0.0
@@ -197,23 +263,44 @@ def _crossflow(v, r, length, n_strips):
     return yh, nh
 
 
-@numba.njit(cache=True, inline="always")
-def _accelerations(u, v, r, t_port, t_stbd, p, inv_m11, inv_det):
-    """nu_r' from M nu_r' = tau - C(nu_r) nu_r - D nu_r - d_nl(nu_r) (3-DOF, F21 Ch. 6).
+@numba.njit(cache=True, error_model="numpy")
+def _crossflow(v, r, length, n_strips):
+    """Strip-theory cross-flow integrals (F21 Ch. 6) over the hull x in [-L/2, L/2]:
+    (int |v + x r| (v + x r) dx, int x |v + x r| (v + x r) dx).
 
-    ``inv_m11`` = 1 / m11, ``inv_det`` = 1 / (m22 m33 - m23^2): M is inverted in closed form.
+    ``n_strips`` = 0: exact (split where v + x r changes sign, Gauss-Legendre per piece);
+    ``n_strips`` >= 1: midpoint rule over that many strips (not PVS's sum, which takes 21
+    points from -L/2 to L/2 inclusive, each weighted L/20).
     """
-    m11 = p[P_M11]
-    m22 = p[P_M22]
-    m23 = p[P_M23]
-    m33 = p[P_M33]
-    yq, nq = _crossflow(v, r, p[P_LEN], int(p[P_NSTRIPS]))
-    yh = -p[P_CF] * yq
-    nh = -p[P_CF] * nq
-    lever = p[P_LEVER]
-    x_force = t_port + t_stbd - p[P_D11] * u + (m22 * v + m23 * r) * r
-    y_force = -p[P_D22] * v - m11 * u * r + yh
-    n_force = (lever * (t_stbd - t_port) - p[P_D33] * r - p[P_NRR] * abs(r) * r + nh
+    if n_strips == 0:
+        return _crossflow_exact(v, r, -0.5 * length)
+    return _crossflow_strips(v, r, -0.5 * length, length, n_strips)
+
+
+@numba.njit(cache=True, inline="always")
+def _constants(p):
+    """The parameters the sub-step uses, as one tuple of floats, with the reciprocals of the
+    constant divisors (1/m11, 1/(m22 m33 - m23^2), 1/k_pos, 1/k_neg, 1/(2 l)) computed once
+    per step: explicit, not by fastmath, so no number depends on inlining or threads."""
+    return (p[P_M11], p[P_M22], p[P_M23], p[P_M33], p[P_D11], p[P_D22], p[P_D33], p[P_NRR],
+            p[P_CF], p[P_LEN], p[P_LEVER], p[P_KPOS], p[P_KNEG], p[P_T_FWD], p[P_T_REV],
+            p[P_KP_U], p[P_KI_U], p[P_ZU_MAX], p[P_ZU_BAND],
+            p[P_KP_PSI], p[P_KI_PSI], p[P_ZPSI_MAX], p[P_KR], p[P_RMAX],
+            1.0 / p[P_M11], 1.0 / (p[P_M22] * p[P_M33] - p[P_M23] * p[P_M23]),
+            1.0 / p[P_KPOS], 1.0 / p[P_KNEG], 0.5 / p[P_LEVER])
+
+
+@numba.njit(cache=True, inline="always")
+def _accelerations(u, v, r, t_port, t_stbd, yq, nq, q):
+    """nu_r' from M nu_r' = tau - C(nu_r) nu_r - D nu_r - d_nl(nu_r) (3-DOF, F21 Ch. 6),
+    given the cross-flow integrals (yq, nq); M is inverted in closed form (1/m11, 1/det)."""
+    (m11, m22, m23, m33, d11, d22, d33, nrr, cf, _, lever, _, _, _, _,
+     _, _, _, _, _, _, _, _, _, inv_m11, inv_det, _, _, _) = q
+    yh = -cf * yq
+    nh = -cf * nq
+    x_force = t_port + t_stbd - d11 * u + (m22 * v + m23 * r) * r
+    y_force = -d22 * v - m11 * u * r + yh
+    n_force = (lever * (t_stbd - t_port) - d33 * r - nrr * abs(r) * r + nh
                - (m22 * v + m23 * r) * u + m11 * u * v)
     udot = x_force * inv_m11
     vdot = (m33 * y_force - m23 * n_force) * inv_det
@@ -222,103 +309,113 @@ def _accelerations(u, v, r, t_port, t_stbd, p, inv_m11, inv_det):
 
 
 @numba.njit(cache=True, inline="always")
-def _reciprocals(p):
-    """Reciprocals of the constant divisors (1/m11, 1/(m22 m33 - m23^2), 1/k_pos, 1/k_neg,
-    1/(2 l)), computed once per step: explicit, not by fastmath, so the numbers do not
-    depend on how the kernel is inlined or threaded."""
-    return (1.0 / p[P_M11], 1.0 / (p[P_M22] * p[P_M33] - p[P_M23] * p[P_M23]),
-            1.0 / p[P_KPOS], 1.0 / p[P_KNEG], 0.5 / p[P_LEVER])
+def _otter_substep(x, y, psi, u, v, r, n_p, n_s, z_psi, z_u, uref, psiref, ce, cn, on,
+                   h, a_n, n_strips, q):
+    """One sub-step of ``h`` s of one vehicle (state in, state out; ``on`` 1.0 / 0.0).
 
-
-@numba.njit(cache=True, inline="always")
-def _otter_substep(state, i, uref, psiref, ce, cn, on, h, a_n, p, inv):
-    """Advance vehicle ``i`` (row of ``state``) by one sub-step of ``h`` s.
-
-    ``inv`` = (1/m11, 1/det, 1/k_pos, 1/k_neg, 1/(2 l)) from :func:`_reciprocals`.
+    No branches: both outcomes of every condition are computed and one is selected, so
+    LLVM can run vehicles on SIMD lanes. ``q`` from :func:`_constants`.
     """
-    inv_m11, inv_det, inv_k_pos, inv_k_neg, inv_2lever = inv
-    k_pos = p[P_KPOS]
-    k_neg = p[P_KNEG]
-    t_fwd = p[P_T_FWD]
-    t_rev = p[P_T_REV]
-    m11 = p[P_M11]
-    m33 = p[P_M33]
+    (m11, _, _, m33, d11, _, d33, nrr, _, length, _, k_pos, k_neg, t_fwd, t_rev,
+     kp_u, ki_u, zu_max, zu_band, kp_psi, ki_psi, zpsi_max, kr, rmax,
+     _, _, inv_k_pos, inv_k_neg, inv_2lever) = q
     d_half_max = 0.5 * (t_fwd + t_rev)
-    x = state[i, COL_X]
-    y = state[i, COL_Y]
-    psi = state[i, COL_PSI]
-    u = state[i, COL_U]
-    v = state[i, COL_V]
-    r = state[i, COL_R]
-    n_p = state[i, COL_N_PORT]
-    n_s = state[i, COL_N_STBD]
-    z_psi = state[i, COL_Z_PSI]
-    z_u = state[i, COL_Z_U]
-    if on:
-        # --- speed PI with steady-state feedforward (X_ff = d11 u_ref) ---
-        e_u = uref - u
-        x_cmd = p[P_D11] * uref + m11 * (p[P_KP_U] * e_u + p[P_KI_U] * z_u)
-        # --- PI auto-heading with yaw-rate loop; error wrapped to [-pi, pi) ---
-        e_psi = _wrap(psiref - psi)
-        rd_raw = p[P_KP_PSI] * e_psi + p[P_KI_PSI] * z_psi
-        rmax = p[P_RMAX]
-        rd = min(max(rd_raw, -rmax), rmax)
-        n_cmd = (m33 * p[P_KR] * (rd - r) + p[P_D33] * rd
-                 + p[P_NRR] * abs(rd) * rd)
-        # --- allocation, yaw priority: T_p = c - d, T_s = c + d ---
-        d = n_cmd * inv_2lever
-        d_sat = min(max(d, -d_half_max), d_half_max)
-        c = 0.5 * x_cmd
-        c_hi = t_fwd - abs(d_sat)
-        c_lo = -t_rev + abs(d_sat)
-        c_sat = min(max(c, c_lo), c_hi)
-        tp_cmd = c_sat - d_sat
-        ts_cmd = c_sat + d_sat
-        # --- anti-windup: conditional integration + limits ---
-        u_sat = (c > c_hi and e_u > 0.0) or (c < c_lo and e_u < 0.0)
-        if abs(e_u) < p[P_ZU_BAND] and not u_sat:
-            z_u = min(max(z_u + h * e_u, -p[P_ZU_MAX]), p[P_ZU_MAX])
-        yaw_sat = (rd_raw > rmax and e_psi > 0.0) or (rd_raw < -rmax and e_psi < 0.0)
-        yaw_sat = yaw_sat or (d != d_sat and d * e_psi > 0.0)
-        if not yaw_sat:
-            z_psi = min(max(z_psi + h * e_psi, -p[P_ZPSI_MAX]), p[P_ZPSI_MAX])
-        np_cmd = _shaft_speed(tp_cmd, inv_k_pos, inv_k_neg)
-        ns_cmd = _shaft_speed(ts_cmd, inv_k_pos, inv_k_neg)
-    else:
-        np_cmd = 0.0
-        ns_cmd = 0.0
-        z_u = 0.0
-        z_psi = 0.0
+    # --- speed PI with steady-state feedforward (X_ff = d11 u_ref) ---
+    e_u = uref - u
+    x_cmd = d11 * uref + m11 * (kp_u * e_u + ki_u * z_u)
+    # --- PI auto-heading with yaw-rate loop; error wrapped to [-pi, pi) ---
+    e_psi = _wrap_near(psiref - psi)
+    rd_raw = kp_psi * e_psi + ki_psi * z_psi
+    rd = min(max(rd_raw, -rmax), rmax)
+    n_cmd = m33 * kr * (rd - r) + d33 * rd + nrr * abs(rd) * rd
+    # --- allocation, yaw priority: T_p = c - d, T_s = c + d ---
+    d = n_cmd * inv_2lever
+    d_sat = min(max(d, -d_half_max), d_half_max)
+    c = 0.5 * x_cmd
+    c_hi = t_fwd - abs(d_sat)
+    c_lo = -t_rev + abs(d_sat)
+    c_sat = min(max(c, c_lo), c_hi)
+    tp_cmd = c_sat - d_sat
+    ts_cmd = c_sat + d_sat
+    # --- anti-windup: conditional integration + limits ---
+    u_sat = ((c > c_hi) & (e_u > 0.0)) | ((c < c_lo) & (e_u < 0.0))
+    z_u_new = min(max(z_u + h * e_u, -zu_max), zu_max)
+    z_u = z_u_new if (abs(e_u) < zu_band) & (not u_sat) else z_u
+    yaw_sat = (((rd_raw > rmax) & (e_psi > 0.0)) | ((rd_raw < -rmax) & (e_psi < 0.0))
+               | ((d != d_sat) & (d * e_psi > 0.0)))
+    z_psi_new = min(max(z_psi + h * e_psi, -zpsi_max), zpsi_max)
+    z_psi = z_psi if yaw_sat else z_psi_new
+    np_cmd = _shaft_speed(tp_cmd, inv_k_pos, inv_k_neg)
+    ns_cmd = _shaft_speed(ts_cmd, inv_k_pos, inv_k_neg)
+    # --- inactive: zero commands, integrators reset ---
+    act = on != 0.0
+    np_cmd = np_cmd if act else 0.0
+    ns_cmd = ns_cmd if act else 0.0
+    z_u = z_u if act else 0.0
+    z_psi = z_psi if act else 0.0
     # --- propeller dynamics (exact first-order lag, stays within limits) ---
     n_p += (np_cmd - n_p) * a_n
     n_s += (ns_cmd - n_s) * a_n
     t_p = _thrust(n_p, k_pos, k_neg)
     t_s = _thrust(n_s, k_pos, k_neg)
     # --- rigid-body dynamics: midpoint (RK2), thrust held over the sub-step ---
-    du1, dv1, dr1 = _accelerations(u, v, r, t_p, t_s, p, inv_m11, inv_det)
+    a = -0.5 * length
+    if n_strips == 0:
+        yq, nq = _crossflow_exact(v, r, a)
+    else:
+        yq, nq = _crossflow_strips(v, r, a, length, n_strips)
+    du1, dv1, dr1 = _accelerations(u, v, r, t_p, t_s, yq, nq, q)
     um = u + 0.5 * h * du1
     vm = v + 0.5 * h * dv1
     rm = r + 0.5 * h * dr1
     psim = psi + 0.5 * h * r
-    du2, dv2, dr2 = _accelerations(um, vm, rm, t_p, t_s, p, inv_m11, inv_det)
-    cps = math.cos(psim)
-    sps = math.sin(psim)
+    if n_strips == 0:
+        yq, nq = _crossflow_exact(vm, rm, a)
+    else:
+        yq, nq = _crossflow_strips(vm, rm, a, length, n_strips)
+    du2, dv2, dr2 = _accelerations(um, vm, rm, t_p, t_s, yq, nq, q)
+    sps, cps = _sincos(psim)
     x += h * (um * cps - vm * sps + ce)
     y += h * (um * sps + vm * cps + cn)
-    psi = _wrap(psi + h * rm)
+    psi = _wrap_near(psi + h * rm)
     u += h * du2
     v += h * dv2
     r += h * dr2
-    state[i, COL_X] = x
-    state[i, COL_Y] = y
-    state[i, COL_PSI] = psi
-    state[i, COL_U] = u
-    state[i, COL_V] = v
-    state[i, COL_R] = r
-    state[i, COL_N_PORT] = n_p
-    state[i, COL_N_STBD] = n_s
-    state[i, COL_Z_PSI] = z_psi
-    state[i, COL_Z_U] = z_u
+    return x, y, psi, u, v, r, n_p, n_s, z_psi, z_u
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _advance_block(buf, n_lanes, n_sub, h, a_n, n_strips, q):
+    """``n_sub`` sub-steps of the ``n_lanes`` vehicles of a block buffer (rows of
+    ``OTTER_BLOCK``: state columns 0-9, then u_ref, psi_ref, c_e, c_n, on), in place.
+
+    A separate function (not inlined by numba): its vehicle loop touches only ``buf``, at
+    compile-time row offsets, so LLVM vectorises it. ``error_model="numpy"``: the one
+    division (the cross-flow split point) has no ZeroDivisionError branch; its divisor is
+    never 0.
+    """
+    B = OTTER_BLOCK
+    for _ in range(n_sub):
+        if n_strips == 0:
+            for j in range(n_lanes):
+                out = _otter_substep(
+                    buf[j], buf[B + j], buf[2 * B + j], buf[3 * B + j], buf[4 * B + j],
+                    buf[5 * B + j], buf[6 * B + j], buf[7 * B + j], buf[8 * B + j],
+                    buf[9 * B + j], buf[_B_UREF * B + j], buf[_B_PSIREF * B + j],
+                    buf[_B_CE * B + j], buf[_B_CN * B + j], buf[_B_ON * B + j],
+                    h, a_n, 0, q)
+                for c in range(OTTER_NX):
+                    buf[c * B + j] = out[c]
+        else:
+            for j in range(n_lanes):
+                out = _otter_substep(
+                    buf[j], buf[B + j], buf[2 * B + j], buf[3 * B + j], buf[4 * B + j],
+                    buf[5 * B + j], buf[6 * B + j], buf[7 * B + j], buf[8 * B + j],
+                    buf[9 * B + j], buf[_B_UREF * B + j], buf[_B_PSIREF * B + j],
+                    buf[_B_CE * B + j], buf[_B_CN * B + j], buf[_B_ON * B + j],
+                    h, a_n, n_strips, q)
+                for c in range(OTTER_NX):
+                    buf[c * B + j] = out[c]
 
 
 @numba.njit(cache=True, inline="always")
@@ -328,26 +425,49 @@ def otter_step(state, speed_ref, heading_ref, currents, active, dt_s, p):
     ``currents`` is (1, 2) (same for all) or (N, 2) (per vehicle), east/north m/s. The step
     is split into ``ceil(dt_s / max_substep)`` sub-steps; each runs the controllers, the
     exact first-order propeller lag and a midpoint (RK2) step of the rigid-body dynamics.
-    Vehicles are independent: the loop is a ``prange`` (threads when inlined into a
-    ``parallel=True`` caller, a plain loop otherwise).
+    Vehicles are independent: they are advanced in blocks of ``OTTER_BLOCK`` (copied into a
+    buffer of columns, sub-stepped there together, copied back); the loop over blocks is a
+    ``prange`` (threads when inlined into a ``parallel=True`` caller, a plain loop
+    otherwise). A heading outside [-pi, pi) or a heading reference outside [-2 pi, 2 pi) is
+    wrapped first (the same angle).
     """
     n_veh = state.shape[0]
     stride = current_stride(currents, n_veh)
     n_sub = max(1, int(math.ceil(dt_s / p[P_HMAX] - 1e-9)))
     h = dt_s / n_sub
     a_n = -math.expm1(-h / p[P_TN])  # exact discretisation of n' = (n_cmd - n) / T_n
-    inv = _reciprocals(p)
-    n_blocks = (n_veh + OTTER_BLOCK - 1) // OTTER_BLOCK
+    n_strips = int(p[P_NSTRIPS])
+    q = _constants(p)
+    B = OTTER_BLOCK
+    n_blocks = (n_veh + B - 1) // B
     for b in numba.prange(n_blocks):
-        lo = b * OTTER_BLOCK
-        hi = min(lo + OTTER_BLOCK, n_veh)
-        # sub-steps outside, vehicles inside: the vehicles of a block are independent
-        # dependency chains the CPU overlaps (same operations per vehicle, same numbers)
-        for _ in range(n_sub):
-            for i in range(lo, hi):
-                kc = i * stride
-                _otter_substep(state, i, speed_ref[i], heading_ref[i], currents[kc, 0],
-                               currents[kc, 1], active[i], h, a_n, p, inv)
+        lo = b * B
+        m = min(B, n_veh - lo)
+        n_lanes = min(B, (m + _LANES - 1) // _LANES * _LANES)
+        buf = np.empty(_B_ROWS * B)
+        for j in range(m):
+            i = lo + j
+            kc = i * stride
+            for c in range(OTTER_NX):
+                buf[c * B + j] = state[i, c]
+            psi = state[i, COL_PSI]
+            if not (-PI <= psi < PI):
+                buf[COL_PSI * B + j] = _wrap(psi)
+            psiref = heading_ref[i]
+            if not (-TWO_PI <= psiref < TWO_PI):
+                psiref = _wrap(psiref)
+            buf[_B_UREF * B + j] = speed_ref[i]
+            buf[_B_PSIREF * B + j] = psiref
+            buf[_B_CE * B + j] = currents[kc, 0]
+            buf[_B_CN * B + j] = currents[kc, 1]
+            buf[_B_ON * B + j] = 1.0 if active[i] else 0.0
+        for j in range(m, n_lanes):  # idle lanes: a vehicle at rest, switched off
+            for c in range(_B_ROWS):
+                buf[c * B + j] = 0.0
+        _advance_block(buf, n_lanes, n_sub, h, a_n, n_strips, q)
+        for j in range(m):
+            for c in range(OTTER_NX):
+                state[lo + j, c] = buf[c * B + j]
 
 
 def otter_thrust(state: np.ndarray, params: OtterParams | None = None) -> np.ndarray:
