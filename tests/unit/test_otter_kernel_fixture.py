@@ -1,11 +1,14 @@
-"""The Otter kernel against its own saved output: a 600 s run of 10 Otters (varying speed and
-heading references across the +-pi seam, reverse speed, a per-vehicle current, one vehicle
-switched off and on again) must reproduce ``data/otter_kernel_600s.npz`` to rounding.
+"""The Otter kernel against a saved run of the scalar kernel it replaced, and serial against
+threaded.
 
-The fixture was written once by the scalar kernel of commit 602d328 (before the kernel was
-restructured for SIMD) with ``python tests/unit/test_otter_kernel_fixture.py --write``; it
-holds only inputs' seeds and the recorded states, no code. A kernel change that is meant to
-change the model must rewrite it (and say so in its commit).
+``data/otter_kernel_600s.npz`` holds the output (no code) of the scalar kernel of commit
+602d328, written once with ``python tests/unit/test_otter_kernel_fixture.py --write`` run
+on that commit's ``src``: a 600 s run of 40 Otters (one full block of 32 and a partial one;
+speed and heading references that vary and cross the +-pi seam, reverse speed, a current per
+vehicle, one vehicle switched off and on again) and a 120 s run of 5 Otters with the
+10-strip cross-flow sum under one shared current. The kernel must reproduce both to
+rounding: positions within 1e-6 m, headings within 1e-9 rad. A change meant to change the
+model must rewrite the fixture (and say so in its commit).
 """
 
 from __future__ import annotations
@@ -13,83 +16,129 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
-from usvswarm.vehicles import VehicleModel, initial_state, params_array
+from usvswarm.vehicles import OtterParams, VehicleModel, initial_state
 from usvswarm.vehicles.base import vehicle_step_currents
 
 FIXTURE = Path(__file__).parent / "data" / "otter_kernel_600s.npz"
-N, DT, T_S, RECORD_EVERY = 10, 0.1, 600.0, 100  # record every 10 s
+DT, RECORD_DT = 0.1, 10.0
+# name: (vehicles, seconds, crossflow strips, one shared current)
+SCENARIOS = {"blocks": (40, 600.0, 0, False), "strips": (5, 120.0, 10, True)}
 
 
-def _references(rng):
-    """Per-vehicle reference schedules: speed steps + sinusoid (some reverse), headings that
-    jump every 30-60 s across the whole circle plus a slow sinusoid, wrapped to [-pi, pi]."""
-    n_steps = int(round(T_S / DT))
-    t = np.arange(n_steps) * DT
-    sref = np.empty((n_steps, N))
-    href = np.empty((n_steps, N))
-    for i in range(N):
+def _references(rng, n, t):
+    """Per-vehicle schedules: speed steps + sinusoid (vehicle 3 in reverse for a while),
+    headings jumping every 30-60 s across the circle plus a slow sinusoid, in [-pi, pi]."""
+    sref = np.empty((t.size, n))
+    href = np.empty((t.size, n))
+    for i in range(n):
         edges = np.cumsum(rng.uniform(30.0, 60.0, 20))
         k = np.searchsorted(edges, t)
         levels = rng.uniform(0.2, 3.2, 21)
-        if i == 7:
-            levels[3] = -0.8  # reverse thrust for a while
+        if i == 3:
+            levels[1] = -0.8
         sref[:, i] = levels[k] + 0.3 * np.sin(0.07 * t + i)
-        heads = rng.uniform(-np.pi, np.pi, 21)
-        raw = heads[k] + 0.4 * np.sin(0.03 * t + 2 * i)
+        raw = rng.uniform(-np.pi, np.pi, 21)[k] + 0.4 * np.sin(0.03 * t + 2 * i)
         href[:, i] = np.arctan2(np.sin(raw), np.cos(raw))
-    return t, sref, href
+    return sref, href
 
 
-def run_scenario():
-    """(recorded states (n_rec, N, 10), recorded times) of the fixed 600 s scenario."""
+def _setup(name):
+    n, t_s, strips, shared = SCENARIOS[name]
     rng = np.random.default_rng(20261216)
-    m = VehicleModel.OTTER
-    pos = rng.uniform(-50.0, 50.0, (N, 2))
-    psi = rng.uniform(-np.pi, np.pi, N)
-    state = initial_state(m, pos, psi, rng.uniform(0.0, 2.0, N), None)
-    state[:, 4] = rng.uniform(-0.2, 0.2, N)  # some sway and yaw rate to start with
-    state[:, 5] = rng.uniform(-0.3, 0.3, N)
-    currents = np.ascontiguousarray(rng.uniform(-0.4, 0.4, (N, 2)))
-    t, sref, href = _references(rng)
-    p = params_array(m, None)
-    rec, times = [], []
+    state = initial_state(VehicleModel.OTTER, rng.uniform(-50.0, 50.0, (n, 2)),
+                          rng.uniform(-np.pi, np.pi, n), rng.uniform(0.0, 2.0, n), None)
+    state[:, 4] = rng.uniform(-0.2, 0.2, n)  # some sway and yaw rate to start with
+    state[:, 5] = rng.uniform(-0.3, 0.3, n)
+    currents = np.ascontiguousarray(rng.uniform(-0.4, 0.4, (1 if shared else n, 2)))
+    t = np.arange(int(round(t_s / DT))) * DT
+    sref, href = _references(rng, n, t)
+    active = np.ones((t.size, n), np.bool_)
+    active[(t >= 40.0) & (t < 70.0), 1] = False
+    return state, currents, t, sref, href, active, OtterParams(crossflow_strips=strips).as_array()
+
+
+def run_scenario(name):
+    """(x, y, psi every RECORD_DT s (n_rec, N, 3), final state (N, 10))."""
+    state, currents, t, sref, href, active, p = _setup(name)
+    every = int(round(RECORD_DT / DT))
+    rec = []
     for k in range(t.size):
-        active = np.ones(N, np.bool_)
-        if 200.0 <= t[k] < 260.0:
-            active[4] = False
-        vehicle_step_currents(int(m), state, sref[k].copy(), href[k].copy(), currents, DT, p,
-                              active)
-        if (k + 1) % RECORD_EVERY == 0:
-            rec.append(state.copy())
-            times.append((k + 1) * DT)
-    return np.array(rec), np.array(times)
+        vehicle_step_currents(int(VehicleModel.OTTER), state, sref[k].copy(), href[k].copy(),
+                              currents, DT, p, active[k].copy())
+        if (k + 1) % every == 0:
+            rec.append(state[:, :3].copy())
+    return np.array(rec), state
 
 
-def test_kernel_reproduces_saved_run():
-    """Positions within 1e-6 m, headings within 1e-9 rad of the saved run every 10 s."""
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_kernel_reproduces_saved_run(name):
+    """Positions within 1e-6 m, headings within 1e-9 rad of the saved run every 10 s; the
+    rest of the final state to rounding too."""
     ref = np.load(FIXTURE)
-    got, times = run_scenario()
-    assert np.array_equal(times, ref["times"])
-    want = ref["states"]
-    assert np.all(np.isfinite(got))
-    dpos = np.abs(got[:, :, :2] - want[:, :, :2]).max()
-    dpsi = np.abs((got[:, :, 2] - want[:, :, 2] + np.pi) % (2 * np.pi) - np.pi).max()
+    got, final = run_scenario(name)
+    want, want_final = ref[f"{name}_pose"], ref[f"{name}_final"]
+    assert got.shape == want.shape and np.all(np.isfinite(got))
+    dpos = np.abs(got[..., :2] - want[..., :2]).max()
+    dpsi = np.abs((got[..., 2] - want[..., 2] + np.pi) % (2 * np.pi) - np.pi).max()
     assert dpos <= 1e-6, dpos
     assert dpsi <= 1e-9, dpsi
-    # the rest of the state to rounding as well (velocities, shaft speeds, integrators)
-    np.testing.assert_allclose(got[:, :, 3:], want[:, :, 3:], rtol=1e-7, atol=1e-8)
-    # the scenario exercises what it claims: reverse speed, a coasting vehicle, big turns
-    assert want[:, 7, 3].min() < -0.3
-    assert np.abs(want[:, :, 5]).max() > 0.2
+    np.testing.assert_allclose(final[:, 3:], want_final[:, 3:], rtol=1e-7, atol=1e-8)
+    # the run goes somewhere: kilometres of track, headings all round the circle
+    assert np.abs(want[-1, :, :2] - want[0, :, :2]).max() > (500.0 if name == "blocks" else 50.0)
+    assert want[..., 2].min() < -3.0 and want[..., 2].max() > 3.0
+
+
+@numba.njit(parallel=True)
+def _threaded_steps(state, sref, href, currents, dt, p, active):
+    for k in range(sref.shape[0]):
+        vehicle_step_currents(1, state, sref[k], href[k], currents, dt, p, active[k])
+
+
+@numba.njit
+def _serial_steps(state, sref, href, currents, dt, p, active):
+    for k in range(sref.shape[0]):
+        vehicle_step_currents(1, state, sref[k], href[k], currents, dt, p, active[k])
+
+
+def test_threaded_kernel_equals_serial_bit_for_bit():
+    """100 vehicles (3 full blocks and a partial one) for 60 s, exact and strip cross-flow:
+    the threaded kernel (blocks on 2 threads) gives the serial kernel's numbers exactly."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one CPU: the threaded kernel cannot differ from the serial one")
+    rng = np.random.default_rng(5)
+    n, steps = 100, 600
+    x0 = initial_state(VehicleModel.OTTER, rng.uniform(-50.0, 50.0, (n, 2)),
+                       rng.uniform(-np.pi, np.pi, n), rng.uniform(0.0, 2.0, n), None)
+    sref = np.ascontiguousarray(np.repeat(rng.uniform(-0.5, 3.0, (6, n)), 100, axis=0))
+    href = np.ascontiguousarray(np.repeat(rng.uniform(-np.pi, np.pi, (6, n)), 100, axis=0))
+    active = np.ones((steps, n), np.bool_)
+    active[200:300, ::7] = False
+    currents = np.ascontiguousarray(rng.uniform(-0.4, 0.4, (n, 2)))
+    saved = numba.get_num_threads()
+    try:
+        for strips in (0, 10):
+            p = OtterParams(crossflow_strips=strips).as_array()
+            a, b = x0.copy(), x0.copy()
+            _serial_steps(a, sref, href, currents, DT, p, active)
+            numba.set_num_threads(2)
+            _threaded_steps(b, sref, href, currents, DT, p, active)
+            numba.set_num_threads(saved)
+            assert np.array_equal(a, b), strips
+            assert np.isfinite(a).all() and not np.array_equal(a, x0)
+    finally:
+        numba.set_num_threads(saved)
 
 
 if __name__ == "__main__":
     if sys.argv[1:] != ["--write"]:
         pytest.exit("usage: python tests/unit/test_otter_kernel_fixture.py --write")
-    states, times = run_scenario()
+    out = {}
+    for scenario in SCENARIOS:
+        out[f"{scenario}_pose"], out[f"{scenario}_final"] = run_scenario(scenario)
     FIXTURE.parent.mkdir(exist_ok=True)
-    np.savez_compressed(FIXTURE, states=states, times=times)
-    print(f"wrote {FIXTURE} {states.shape}")
+    np.savez_compressed(FIXTURE, **out)
+    print(f"wrote {FIXTURE}: " + ", ".join(f"{k} {v.shape}" for k, v in out.items()))

@@ -389,14 +389,37 @@ def _advance_block(buf, n_lanes, n_sub, h, a_n, n_strips, q):
     """``n_sub`` sub-steps of the ``n_lanes`` vehicles of a block buffer (rows of
     ``OTTER_BLOCK``: state columns 0-9, then u_ref, psi_ref, c_e, c_n, on), in place.
 
-    A separate function (not inlined by numba): its vehicle loop touches only ``buf``, at
-    compile-time row offsets, so LLVM vectorises it. ``error_model="numpy"``: the one
-    division (the cross-flow split point) has no ZeroDivisionError branch; its divisor is
-    never 0.
+    A separate function, not inlined by numba (an inlined array argument brings reference
+    counting calls into the loop, which stops LLVM's vectoriser): its vehicle loops touch
+    only ``buf``, at compile-time row offsets, and call nothing, so LLVM vectorises them.
+    A full block with the exact cross-flow integral runs lanes j and j + OTTER_BLOCK / 2 in
+    one iteration (two independent dependency chains for the out-of-order core; 5 % faster).
+    ``error_model="numpy"``: the one division (the cross-flow split point) has no
+    ZeroDivisionError branch; its divisor is never 0.
     """
     B = OTTER_BLOCK
+    H = OTTER_BLOCK // 2
     for _ in range(n_sub):
-        if n_strips == 0:
+        if n_strips == 0 and n_lanes == B:
+            for j in range(H):
+                out = _otter_substep(
+                    buf[j], buf[B + j], buf[2 * B + j], buf[3 * B + j], buf[4 * B + j],
+                    buf[5 * B + j], buf[6 * B + j], buf[7 * B + j], buf[8 * B + j],
+                    buf[9 * B + j], buf[_B_UREF * B + j], buf[_B_PSIREF * B + j],
+                    buf[_B_CE * B + j], buf[_B_CN * B + j], buf[_B_ON * B + j],
+                    h, a_n, 0, q)
+                k = j + H
+                out2 = _otter_substep(
+                    buf[k], buf[B + k], buf[2 * B + k], buf[3 * B + k], buf[4 * B + k],
+                    buf[5 * B + k], buf[6 * B + k], buf[7 * B + k], buf[8 * B + k],
+                    buf[9 * B + k], buf[_B_UREF * B + k], buf[_B_PSIREF * B + k],
+                    buf[_B_CE * B + k], buf[_B_CN * B + k], buf[_B_ON * B + k],
+                    h, a_n, 0, q)
+                for c in range(OTTER_NX):
+                    buf[c * B + j] = out[c]
+                for c in range(OTTER_NX):
+                    buf[c * B + k] = out2[c]
+        elif n_strips == 0:
             for j in range(n_lanes):
                 out = _otter_substep(
                     buf[j], buf[B + j], buf[2 * B + j], buf[3 * B + j], buf[4 * B + j],
