@@ -1,5 +1,5 @@
-"""The Otter kernel against a saved run of the scalar kernel it replaced, and serial against
-threaded.
+"""The Otter kernel against a saved run of the scalar kernel it replaced, serial against
+threaded, and its branch-free helpers (wrap, sin/cos) against the scalar ones.
 
 ``data/otter_kernel_600s.npz`` holds the output (no code) of the scalar kernel of commit
 602d328, written once with ``python tests/unit/test_otter_kernel_fixture.py --write`` run
@@ -13,15 +13,20 @@ model must rewrite the fixture (and say so in its commit).
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 import numba
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from usvswarm.vehicles import OtterParams, VehicleModel, initial_state
 from usvswarm.vehicles.base import vehicle_step_currents
+from usvswarm.vehicles.dynamic import _sincos, _wrap_near
+from usvswarm.vehicles.kinematic import _wrap
 
 FIXTURE = Path(__file__).parent / "data" / "otter_kernel_600s.npz"
 DT, RECORD_DT = 0.1, 10.0
@@ -90,6 +95,43 @@ def test_kernel_reproduces_saved_run(name):
     # the run goes somewhere: kilometres of track, headings all round the circle
     assert np.abs(want[-1, :, :2] - want[0, :, :2]).max() > (500.0 if name == "blocks" else 50.0)
     assert want[..., 2].min() < -3.0 and want[..., 2].max() > 3.0
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.floats(-3.0 * math.pi, 3.0 * math.pi, exclude_max=True, exclude_min=True))
+def test_branch_free_wrap_is_wrap_bit_for_bit(a):
+    assert _wrap_near(a) == _wrap(a)
+
+
+def test_branch_free_wrap_at_the_seams():
+    for a in (math.pi, -math.pi, 2 * math.pi, -2 * math.pi, np.nextafter(math.pi, 0.0),
+              np.nextafter(-math.pi, -4.0), 3 * math.pi - 1e-9, -3 * math.pi + 1e-9, 0.0):
+        assert _wrap_near(a) == _wrap(a), a
+
+
+def _ulps(got, want):
+    return abs(got - want) / np.spacing(abs(want))
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.floats(-7.0, 7.0))
+def test_sincos_within_one_ulp_of_libm(x):
+    s, c = _sincos(x)
+    assert _ulps(s, math.sin(x)) <= 1.0 or abs(s - math.sin(x)) < 1e-300
+    assert _ulps(c, math.cos(x)) <= 1.0
+
+
+def test_sincos_next_to_multiples_of_half_pi():
+    """The 3-part reduction keeps relative accuracy where sin or cos is nearly 0."""
+    for k in range(-4, 5):
+        for x in (k * math.pi / 2, np.nextafter(k * math.pi / 2, 10.0)):
+            s, c = _sincos(x)
+            assert _ulps(s, math.sin(x)) <= 1.0 and _ulps(c, math.cos(x)) <= 1.0, x
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-math.pi - 0.1, math.pi + 0.1, 20000)
+    got = np.array([_sincos(v) for v in x])
+    assert np.max(_ulps(got[:, 0], np.sin(x))) <= 1.0
+    assert np.max(_ulps(got[:, 1], np.cos(x))) <= 1.0
 
 
 @numba.njit(parallel=True)

@@ -170,9 +170,10 @@ def _sincos(x):
     """(sin x, cos x) without branches, within about 1 ulp for |x| < 2^20 (rad).
 
     x = k pi/2 + x_r with k = rint(2 x / pi), |x_r| <= pi/4 (x_r to about 1 ulp also next
-    to a multiple of pi/2); sin and cos of x_r by their
-    Taylor series (Horner), cos as 1 - x_r^2/2 with the rounding error of that difference
-    added back; the quadrant k mod 4 swaps and negates them."""
+    to a multiple of pi/2); sin and cos of x_r by their Taylor series (Horner), cos as
+    1 - x_r^2/2 with the rounding error of that difference added back; the quadrant
+    k mod 4 swaps and negates them. Only + and x (no fused multiply-add), so a SIMD lane
+    gives the scalar code's bits."""
     k = np.rint(x * _TWO_OVER_PI)
     y = x - k * _PIO2_HI  # exact
     k_mid = k * _PIO2_MID  # exact
