@@ -89,7 +89,8 @@ def line_abreast(n, centre, spacing_m=10.0, heading_rad=0.0):
 # -- parameters -----------------------------------------------------------------------------
 def test_params_defaults_and_layout():
     a = VT.as_array()
-    assert a.tolist() == [1.0, 0.8, math.pi / 3, 1.0, 2.0, 0.0, 5.0]
+    assert a[:7].tolist() == [1.0, 0.8, math.pi / 3, 1.0, 2.0, 0.0, 5.0]
+    assert a.shape == (8,) and math.isnan(a[7])  # VT_COURSE: no course held for COLREGs
     assert VirtualTargetParams(compensate_current=True).as_array()[5] == 1.0
 
 
