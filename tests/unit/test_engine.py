@@ -88,6 +88,31 @@ def test_threaded_step_equals_serial_bit_for_bit(monkeypatch, model):
     assert not a.active[-1, 3] and a.active[-1, 2]
 
 
+@pytest.mark.parametrize("neighbours", ["auto", "cell-list"])
+def test_threaded_barrier_equals_serial(neighbours):
+    """The safety filter on the guidance's Verlet list ("auto") and on its own CSR list (the
+    cell list): thread count changes no number (the kernel test shows both lists filter
+    alike). A packed swarm (6 m spacing) and raw references, so that the filter acts."""
+    import numba
+
+    from usvswarm.guidance.swarm import SwarmParams
+    from usvswarm.params.sensing import BarrierParams
+    from usvswarm.sim.engine import THREADED_MIN_N, SimConfig, simulate
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one CPU: the threaded kernel cannot differ from the serial one")
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [1500.0, 300.0], [3000.0, 0.0]]))
+    pos, psi = initial_formation(path, THREADED_MIN_N + 44, "grid", spacing_m=6.0)
+    runs = [simulate(path, None, pos, psi, vehicle="otter",
+                     swarm=SwarmParams(visibility_m=18.0, neighbours=nb),
+                     config=SimConfig(t_max_s=40.0, threads=th), barrier=BarrierParams())
+            for nb, th in ((neighbours, 1), (neighbours, 2), (neighbours, 2))]
+    assert runs[0].barrier_active.any()
+    for r in runs[1:]:
+        assert np.array_equal(r.positions, runs[0].positions)
+        assert np.array_equal(r.barrier_active, runs[0].barrier_active)
+
+
 def test_kernel_choice():
     import usvswarm.sim.engine as eng
     from usvswarm.errors import SimulationError

@@ -72,8 +72,13 @@ def no_lists(n):
 @numba.njit(cache=True, inline="always")
 def fill_direct(meas, vel, active, index, p_pos, p_vel, p_age, p_ok, p_act):
     """What each vehicle knows of each candidate ``index[e]`` with ideal sensing: where it
-    measures itself, heard now (age 0), its activity."""
-    for e in numba.prange(index.shape[0]):
+    measures itself, heard now (age 0), its activity.
+
+    A plain loop, not a ``prange``: inlined into the threaded engine next to the filter's
+    ``prange`` over vehicles, a parallel version gave thread-dependent results (numba's
+    parfor passes); the copy is O(candidates) and this is the fallback path (the Verlet
+    list serves large swarms)."""
+    for e in range(index.shape[0]):
         j = index[e]
         p_pos[e, 0] = meas[j, 0]
         p_pos[e, 1] = meas[j, 1]
