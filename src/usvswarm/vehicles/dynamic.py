@@ -63,6 +63,13 @@ Controllers (run at the internal sub-step, own design in the spirit of F21's aut
 
 Inactive vehicles get zero propeller commands (shafts spin down with T_n) and reset
 integrators: they coast, decay and drift with the current.
+
+Kernel layout: blocks of ``OTTER_BLOCK`` vehicles are copied into a buffer of columns and
+sub-stepped there by a branch-free body, so LLVM runs vehicles on SIMD lanes (about 3x the
+scalar kernel, same numbers). The module is a little over 400 lines because that body
+spells out its branch-free selects and its sin/cos and wrap, and the block driver repeats
+its argument lists rather than taking the buffer in an inlined helper (numba's inlining of
+array arguments adds reference counting that stops the vectoriser).
 """
 
 from __future__ import annotations
