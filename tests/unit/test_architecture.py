@@ -27,10 +27,11 @@ PKG = "usvswarm"
 #: -> params -> maps -> planning / environment / vehicles / sensing / traffic -> guidance ->
 #: sim -> metrics -> export / viz -> scenario (data only, beside params) -> pipeline -> sweep
 #: -> cli.
-FOUNDATION = {"errors", "geometry", "validate", "memory"}
+FOUNDATION = {"errors", "geometry", "validate", "memory", "numerics"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "geometry": set(),
+    "numerics": set(),
     "validate": {"errors"},
     "memory": set(),
     "fileio": {"errors"},

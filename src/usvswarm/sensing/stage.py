@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from usvswarm.numerics import sincos
 from usvswarm.params.guidance import SW_SPEED_MAX
 from usvswarm.params.sensing import BR_ITER, BR_RANGE, SN_DEAD_RECKONING, SN_PERIOD
 from usvswarm.sensing.aggregate import aggregate_perceived
@@ -204,30 +205,6 @@ def slots_cover(vel, active, visibility_m, predict_s, barrier):
         w2 = max(w2, dx * dx + dy * dy)
     reach = visibility_m - 2.0 * predict_s * math.sqrt(w2) - 1e-6
     return reach >= barrier[BR_RANGE]
-
-
-_HALF_PI_HI = 1.5707963267948966  # pi/2 = _HALF_PI_HI + _HALF_PI_LO (Cody-Waite split)
-_HALF_PI_LO = 6.123233995736766e-17
-
-
-@numba.njit(cache=True)
-def sincos(x):
-    """(sin x, cos x) for |x| <= 4 pi to ~2e-16, branch-free (so a loop over vehicles
-    vectorises, where ``math.sin``/``math.cos`` are calls): reduction by quadrant to
-    [-pi/4, pi/4] and Taylor series to degree 15/16 (remainder < 5e-17 there)."""
-    q = np.floor(x / _HALF_PI_HI + 0.5)
-    r = (x - q * _HALF_PI_HI) - q * _HALF_PI_LO
-    r2 = r * r
-    s = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (
-        1.0 / 362880.0 + r2 * (-1.0 / 39916800.0 + r2 * (1.0 / 6227020800.0 + r2 * (
-            -1.0 / 1307674368000.0))))))))
-    c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0 + r2 * (
-        -1.0 / 3628800.0 + r2 * (1.0 / 479001600.0 + r2 * (-1.0 / 87178291200.0 + r2 * (
-            1.0 / 20922789888000.0))))))))
-    k = int(q) & 3
-    sin_x = s if k == 0 else (c if k == 1 else (-s if k == 2 else -c))
-    cos_x = c if k == 0 else (-s if k == 1 else (-c if k == 2 else s))
-    return sin_x, cos_x
 
 
 @numba.njit(cache=True, inline="always")

@@ -75,13 +75,11 @@ array arguments adds reference counting that stops the vectoriser).
 from __future__ import annotations
 
 import math
-import struct
-from decimal import Decimal
-from fractions import Fraction
 
 import numba
 import numpy as np
 
+from usvswarm.numerics import sincos as _sincos
 from usvswarm.params.vehicles import (  # noqa: F401 - P_* re-exported for the kernels' users
     G_MPS2,
     KNOT_MPS,
@@ -145,61 +143,6 @@ _B_ROWS = 15
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
-_TWO_OVER_PI = 2.0 / math.pi
-
-
-def _leading_bits(x, bits):
-    """``x`` with all but its leading ``bits`` significant bits cleared (float64)."""
-    mask = ~((1 << (53 - bits)) - 1)
-    return struct.unpack("<d", struct.pack("<Q", struct.unpack("<Q", struct.pack("<d", x))[0]
-                                            & mask))[0]
-
-
-def _pio2_split():
-    """pi/2 = _PIO2_HI + _PIO2_MID + _PIO2_LO (Cody-Waite, from 50 decimals of pi): HI and
-    MID keep 33 bits each, so k HI, k MID and x - k HI are exact for a heading's small k."""
-    pio2 = Fraction(Decimal("1.57079632679489661923132169163975144209858469968755"))
-    hi = _leading_bits(float(pio2), 33)
-    mid = _leading_bits(float(pio2 - Fraction(hi)), 33)
-    return hi, mid, float(pio2 - Fraction(hi) - Fraction(mid))
-
-
-_PIO2_HI, _PIO2_MID, _PIO2_LO = _pio2_split()
-# Taylor coefficients of sin (x^3 .. x^17) and cos (x^4 .. x^16); on |x| <= pi/4 the first
-# omitted terms are below 1e-19 and 3e-18
-_S3, _S5, _S7, _S9, _S11, _S13, _S15, _S17 = [(-1) ** k / math.factorial(2 * k + 1)
-                                              for k in range(1, 9)]
-_C4, _C6, _C8, _C10, _C12, _C14, _C16 = [(-1) ** k / math.factorial(2 * k) for k in range(2, 9)]
-
-
-@numba.njit(cache=True, inline="always")
-def _sincos(x):
-    """(sin x, cos x) without branches, within about 1 ulp for |x| < 2^20 (rad).
-
-    x = k pi/2 + x_r with k = rint(2 x / pi), |x_r| <= pi/4 (x_r to about 1 ulp also next
-    to a multiple of pi/2); sin and cos of x_r by their Taylor series (Horner), cos as
-    1 - x_r^2/2 with the rounding error of that difference added back; the quadrant
-    k mod 4 swaps and negates them. Only + and x (no fused multiply-add), so a SIMD lane
-    gives the scalar code's bits."""
-    k = np.rint(x * _TWO_OVER_PI)
-    y = x - k * _PIO2_HI  # exact
-    k_mid = k * _PIO2_MID  # exact
-    t = y - k_mid
-    xr = t + (((y - t) - k_mid) - k * _PIO2_LO)  # the rounding error of t added back
-    z = xr * xr
-    s = xr + xr * z * (_S3 + z * (_S5 + z * (_S7 + z * (_S9 + z * (_S11 + z * (
-        _S13 + z * (_S15 + z * _S17)))))))
-    hz = 0.5 * z
-    w = 1.0 - hz
-    c = w + (((1.0 - w) - hz) + z * z * (_C4 + z * (_C6 + z * (_C8 + z * (_C10 + z * (
-        _C12 + z * (_C14 + z * _C16)))))))
-    quad = k - 4.0 * np.floor(0.25 * k)  # 0, 1, 2, 3
-    odd = (quad == 1.0) | (quad == 3.0)
-    sn = c if odd else s
-    cs = s if odd else c
-    sn = -sn if quad >= 2.0 else sn
-    cs = -cs if (quad == 1.0) | (quad == 2.0) else cs
-    return sn, cs
 
 
 @numba.njit(cache=True, inline="always")
