@@ -430,3 +430,33 @@ def test_one_sweep_per_folder(sweep_file, tmp_path, client):
     with pytest.raises(ScenarioError, match="--workers 0"):
         run_sweep(load_sweep(sweep_file), tmp_path / "fresh", workers=0)
     assert not (tmp_path / "fresh").exists()
+
+
+@pytest.mark.parametrize("n_points", [5, 19, 40])
+@pytest.mark.parametrize("laws", [1, 2])
+def test_success_figure_counts_do_not_overlap(n_points, laws):
+    """The k/n counts of a two-law success figure stay legible however many points it has:
+    no two count labels overlap (in a row per law under the axis), nor those of one law
+    beside its points."""
+    from usvswarm.viz.canvas import close_figure
+    from usvswarm.viz.sweep_figures import plot_success_vs_axis
+
+    def table(k):
+        return [{"value": str(x), "x": float(x), "runs": 57, "successes": k, "rate": k / 57,
+                 "lo": k / 57 - 0.1, "hi": min(1.0, k / 57 + 0.05)}
+                for x in range(2, 2 + n_points)]
+
+    series = {"paper": table(55), "barrier": table(57)} if laws == 2 else table(55)
+    fig = plot_success_vs_axis(series, "n_vehicles")
+    try:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        ax = fig.axes[0]
+        boxes = [t.get_window_extent(renderer) for t in ax.texts if "/" in t.get_text()
+                 and not t.get_text().endswith("k/n")]
+        assert len(boxes) == laws * n_points
+        for a in range(len(boxes)):
+            for b in range(a + 1, len(boxes)):
+                assert not boxes[a].overlaps(boxes[b]), (ax.texts[a].get_text(), a, b)
+    finally:
+        close_figure(fig)

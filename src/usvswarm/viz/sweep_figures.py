@@ -41,6 +41,14 @@ def _new_figure(figsize):
 SERIES_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple")
 
 
+#: Up to this many points, and one series, the counts k/n are written beside the points;
+#: else in a row per series under the axis (offsets in points below it), where two
+#: series' counts never overlap.
+INLINE_COUNTS_MAX = 8
+COUNT_ROW_TOP_PT = 34
+COUNT_ROW_PT = 10
+
+
 def plot_success_vs_axis(rows, axis: str):
     """Success rate against one axis with Wilson 95 % intervals (a Figure); ``rows``: the
     axis' success table, or {series label (a safety law): table} drawn side by side."""
@@ -60,10 +68,25 @@ def plot_success_vs_axis(rows, axis: str):
         label = f"{name}: success, Wilson 95 % CI" if name else "success rate, Wilson 95 % CI"
         ax.errorbar(xs + shift, rate, yerr=yerr, fmt="o-", capsize=4,
                     color=SERIES_COLOURS[j % len(SERIES_COLOURS)], label=label)
-        for x, r in zip(xs + shift, table):
-            ax.annotate(f"{r['successes']}/{r['runs']}", (x, r["rate"]),
-                        textcoords="offset points", xytext=(4, 6 - 14 * j), fontsize=7,
-                        color="0.3")
+        colour = SERIES_COLOURS[j % len(SERIES_COLOURS)]
+        if len(series) == 1 and len(xs) <= INLINE_COUNTS_MAX:  # k/n beside each point
+            for x, r in zip(xs + shift, table):
+                ax.annotate(f"{r['successes']}/{r['runs']}", (x, r["rate"]),
+                            textcoords="offset points", xytext=(4, 6 - 14 * j), fontsize=7,
+                            color="0.3")
+            continue
+        # many points: k/n in a row per series under the axis (as a number-at-risk table)
+        upright = len(xs) <= 24
+        y_off = -COUNT_ROW_TOP_PT - (COUNT_ROW_PT if upright else 3 * COUNT_ROW_PT) * j
+        size = 6 if upright else 5
+        for x, r in zip(xs, table):
+            ax.annotate(f"{r['successes']}/{r['runs']}", (x, 0.0),
+                        xycoords=("data", "axes fraction"), textcoords="offset points",
+                        xytext=(0, y_off), ha="center", va="top", fontsize=size, color=colour,
+                        rotation=0 if upright else 90, annotation_clip=False)
+        ax.annotate(f"{name or 'success'} k/n", (0.0, 0.0), xycoords="axes fraction",
+                    textcoords="offset points", xytext=(-6, y_off), ha="right", va="top",
+                    fontsize=size, color=colour, annotation_clip=False)
     if not numeric:
         ax.set_xticks(xs, [r["value"] for r in rows])
     ax.set_ylim(-0.05, 1.08)
