@@ -159,8 +159,8 @@ def _summary(sc, m: dict, out: Path) -> str:
         f"RMS {_fmt(m.get('centroid_xte_rms_m'), ' m', 3)} "
         f"(second half {_fmt(m.get('centroid_xte_rms_second_half_m'), ' m', 3)}); speed refs in "
         f"[{m['speed_ref_min_mps']:.2f}, {m['speed_ref_max_mps']:.2f}] m/s",
-        f"  simulated in {m['sim_wall_time_s']:.2f} s wall{_compile_note()}; outputs in {out}/ "
-        "(report.html)",
+        f"  simulated in {m['sim_wall_time_s']:.2f} s wall{_compile_note()}; outputs in {out}/"
+        + (" (report.html)" if (out / "report.html").exists() else ""),
     ]
     if "ships" in m:  # traffic (usvswarm.traffic)
         ok = sum(s["compliant"] for s in m["ships"])

@@ -219,3 +219,10 @@ def test_plan_bad_safety_is_one_line(tmp_path):
     res = run_cli("plan", "--start", "1,1", "--goal", "5,5", "--safety-m", "wide",
                   "--out", str(tmp_path / "o"))
     assert_one_line_error(res, "--safety-m", "wide")
+
+
+def test_summary_names_report_only_when_written(tmp_path):
+    """The run summary points at report.html only if the run wrote one (report = false)."""
+    res = run_scenario_text(tmp_path, _SMALL)
+    assert res.returncode == 0, res.stderr
+    assert "outputs in" in res.stdout and "report.html" not in res.stdout
