@@ -66,16 +66,16 @@ def plot_success_vs_axis(rows, axis: str):
         hi = np.array([r["hi"] for r in table], float)
         yerr = np.clip([rate - lo, hi - rate], 0.0, None)  # rounding at k = 0 or k = n
         label = f"{name}: success, Wilson 95 % CI" if name else "success rate, Wilson 95 % CI"
-        ax.errorbar(xs + shift, rate, yerr=yerr, fmt="o-", capsize=4,
-                    color=SERIES_COLOURS[j % len(SERIES_COLOURS)], label=label)
         colour = SERIES_COLOURS[j % len(SERIES_COLOURS)]
+        ax.errorbar(xs + shift, rate, yerr=yerr, fmt="o-", capsize=4, color=colour, label=label)
         if len(series) == 1 and len(xs) <= INLINE_COUNTS_MAX:  # k/n beside each point
             for x, r in zip(xs + shift, table):
                 ax.annotate(f"{r['successes']}/{r['runs']}", (x, r["rate"]),
                             textcoords="offset points", xytext=(4, 6 - 14 * j), fontsize=7,
                             color="0.3")
             continue
-        # many points: k/n in a row per series under the axis (as a number-at-risk table)
+        # two series or many points: k/n in a row per series under the axis (as the
+        # number-at-risk table under a survival curve)
         upright = len(xs) <= 24
         y_off = -COUNT_ROW_TOP_PT - (COUNT_ROW_PT if upright else 3 * COUNT_ROW_PT) * j
         size = 6 if upright else 5
