@@ -134,7 +134,7 @@ def _run_and_report(sc, args) -> int:
         if bar is not None:
             bar.close()
     m = outcome.metrics
-    print(_summary(sc, m, outcome.out_dir))
+    print(_summary(sc, m, outcome.out_dir, "report.html" in outcome.files))
     return 0
 
 
@@ -148,7 +148,8 @@ def _fmt(v, unit="", digits=2):
     return f"{v}{unit}"
 
 
-def _summary(sc, m: dict, out: Path) -> str:
+def _summary(sc, m: dict, out: Path, report: bool) -> str:
+    """The run's summary lines; ``report``: the run wrote report.html."""
     lines = [
         f"{sc.name}: {m['n_vehicles']} USVs, path {m['path_length_m']:.0f} m, "
         f"arrived {_fmt(m['arrived'])} after {m['duration_s']:.1f} s",
@@ -160,7 +161,7 @@ def _summary(sc, m: dict, out: Path) -> str:
         f"(second half {_fmt(m.get('centroid_xte_rms_second_half_m'), ' m', 3)}); speed refs in "
         f"[{m['speed_ref_min_mps']:.2f}, {m['speed_ref_max_mps']:.2f}] m/s",
         f"  simulated in {m['sim_wall_time_s']:.2f} s wall{_compile_note()}; outputs in {out}/"
-        + (" (report.html)" if (out / "report.html").exists() else ""),
+        + (" (report.html)" if report else ""),
     ]
     if "ships" in m:  # traffic (usvswarm.traffic)
         ok = sum(s["compliant"] for s in m["ships"])
