@@ -370,7 +370,8 @@ def _advance_block(buf, n_lanes, n_sub, h, a_n, n_strips, q):
                     buf[c * B + j] = out[c]
                 for c in range(OTTER_NX):
                     buf[c * B + k] = out2[c]
-        elif n_strips == 0:
+        elif n_strips == 0:  # the literal 0, not n_strips: the tail block vectorises too
+            # (merged into the loop below, 20 Otters take 8.9 instead of 3.4 us a step)
             for j in range(n_lanes):
                 out = _otter_substep(
                     buf[j], buf[B + j], buf[2 * B + j], buf[3 * B + j], buf[4 * B + j],
