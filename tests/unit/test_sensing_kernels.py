@@ -282,12 +282,81 @@ def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
             assert slack.min() < 1e-6
 
 
+def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
+    """(screens with the slack bounds kept, screens without) over 40 steps of the filter on
+    one Verlet list; asserts that both give the same references, to the bit, and that a
+    skipped step index or a new list build makes it screen every active slot again."""
+    from usvswarm.guidance.verlet import I_BUILDS, I_NF, neighbour_state, verlet_build
+    from usvswarm.params.guidance import SwarmParams
+
+    g = np.random.default_rng(seed)
+    dt = 0.1
+    side = spacing_m * math.sqrt(n)
+    if lattice:  # rows of spacing_m, each position within 1 m of its node
+        cols = math.ceil(math.sqrt(n))
+        meas = spacing_m * np.stack([np.arange(n) % cols, np.arange(n) // cols], 1).astype(float)
+        meas += g.uniform(-1.0, 1.0, (n, 2))
+    else:
+        meas = g.uniform(0, side, (n, 2))
+    vel = g.normal(0, 0.1, (n, 2)) + [0.8, 0.1]
+    act = g.uniform(size=n) >= lost
+    sw = SwarmParams(visibility_m=20.0).as_array()
+    bp = BarrierParams().as_array(0.0)
+    nb = verlet_build(meas, act, sw, neighbour_state(n, 16))
+    ug = np.array([0.8, 0.1])
+    cur = np.array([[0.0, 0.0]])
+    kept_ws = stage.workspace(n)
+    builds = nb[9][I_BUILDS]
+    screened = [0, 0]
+    for step in range(40):
+        if step == 25:
+            builds += 1  # as if the list had been rebuilt: nothing kept may be used
+        k = step + 3 if step >= 30 else step  # a gap in the steps: likewise
+        v = ug + g.normal(0, jitter, (n, 2))
+        sref = np.hypot(v[:, 0], v[:, 1])
+        href = np.arctan2(v[:, 1], v[:, 0])
+        out = []
+        for j, ws in enumerate((kept_ws, stage.workspace(n))):
+            s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
+            c = stage.barrier_stage_slots(meas, vel, act, ug[0], ug[1], cur, False, nb[2], nb[3],
+                                          nb[4], nb[5], nb[6], nb[9][I_NF], builds, k, dt, bp, sw,
+                                          s, h, acted, ws)
+            screened[j] += c
+            out.append((s, h, acted))
+            if step in (0, 25, 30):
+                assert c == int(act.sum())  # nothing kept: every active slot screened
+        assert np.array_equal(out[0][2], out[1][2])
+        assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+        meas = meas + dt * vel
+        vel = vel + g.normal(0, accel * dt, (n, 2))
+    assert screened[1] == 40 * int(act.sum())
+    assert screened[0] <= screened[1]
+    return screened
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(2, 150), st.integers(0, 2**31), st.floats(0.05, 0.5), st.floats(0.0, 0.3),
+       st.sampled_from([0.0, 0.05]), st.floats(3.0, 12.0))
+def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing):
+    """The filter with slack bounds kept across steps changes the references exactly as one
+    that screens every vehicle every step (close pairs, lost vehicles, accelerations)."""
+    _slack_bound_steps(n, seed, accel, jitter, lost, spacing)
+
+
+def test_slack_bounds_save_screens():
+    """A swarm at about the paper's spacing, moving smoothly along its references, is
+    screened far less often with the bounds kept: 3 of the 40 steps screen every slot (no
+    bounds yet, a new list, a gap), and few slots are screened in the others."""
+    kept, every = _slack_bound_steps(200, 1, 0.05, 0.05, 0.0, 9.0, lattice=True)
+    assert kept < 0.12 * every
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.integers(2, 120), st.integers(0, 2**31), st.floats(0.0, 2.0))
 def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     """The filter over the guidance's Verlet list (ideal sensing, when slots_cover holds)
     changes exactly the references the filter over its own CSR list changes, to the bit."""
-    from usvswarm.guidance.verlet import I_NF, neighbour_state, verlet_build
+    from usvswarm.guidance.verlet import I_BUILDS, I_NF, neighbour_state, verlet_build
     from usvswarm.params.guidance import SwarmParams
 
     g = np.random.default_rng(seed)
@@ -308,9 +377,9 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     for slots in (True, False):
         s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
         if slots:
-            stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[5],
-                                      nb[6], nb[9][I_NF], bp, sw, s, h, acted,
-                                      stage.workspace(n))
+            stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[4],
+                                      nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0, 0.1, bp,
+                                      sw, s, h, acted, stage.workspace(n))
         else:
             off, idx = neighbours.csr_within(meas, 15.0)
             k = idx.size

@@ -22,6 +22,12 @@ already satisfies them is returned unchanged (the usual case: the filter acts on
 pair is about to breach its margin). With ideal sensing and the paper's spacing (>= 7 m,
 margin 2 m + closing lag) the constraints are inactive, so the paper's figures of merit
 are kept.
+
+With ideal sensing the screen runs over the guidance's Verlet list
+(:func:`usvswarm.sensing.stage.barrier_stage_slots`), and a screened vehicle keeps a slack
+bound, the least kappa_ij = gain/2 (d - margin - lag |w|) over its candidates: while its
+|v - u^g| stays below that bound, lowered each step by the most relative motion can have
+taken from it, no half-plane can break and the screen is skipped (no result changes).
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 from usvswarm.params.sensing import (
     BR_COLLISION,
@@ -162,6 +169,63 @@ def _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, 
         c += _maybe_broken(mx - st[m, 0], my - st[m, 1], vix - ux, viy - uy, ux, uy, 0.0, act,
                            vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
     return c
+
+
+#: fixed-point unit of the slack bound (1/KEY_SCALE m/s): integer min-reductions vectorise,
+#: floating-point ones do not in numba
+KEY_SCALE = float(2**20)
+#: clamp of the bound in KEY_SCALE units (+-1024 m/s)
+KEY_CLAMP = float(2**30)
+
+
+@numba.njit(cache=True, inline="always")
+def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
+    """kappa_ij = gain/2 (d - base - lag |w|) - 2 SCREEN_TOL (d + 1/base) (d = |r + lag w|)
+    in ``KEY_SCALE`` units, rounded down. A reference with |v - u^g| <= kappa_ij keeps the
+    pair's shared half-plane with room to spare: n . (v - u^g) >= -|v - u^g| >=
+    -gain/2 (d - base - lag closing) + 2 SCREEN_TOL (d + 1/d) (kappa_ij > 0 needs d > base),
+    so :func:`_maybe_broken`, whose test is widened by SCREEN_TOL (d^2 + 1), clears it too."""
+    px = rx + lag * wx
+    py = ry + lag * wy
+    d = math.sqrt(px * px + py * py)
+    kap = (half_gain * (d - base - lag * math.sqrt(wx * wx + wy * wy))
+           - 2.0 * SCREEN_TOL * (d + inv_base))
+    x = kap * KEY_SCALE
+    x = x if x > -KEY_CLAMP else -KEY_CLAMP  # NaN too: no room
+    x = x if x < KEY_CLAMP else KEY_CLAMP
+    return np.int32(x) - np.int32(1)
+
+
+@numba.njit(cache=True, inline="always")
+def _screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base):
+    mx = st[k, 0]
+    my = st[k, 1]
+    vix = st[k, 2]
+    viy = st[k, 3]
+    c = 0
+    key = np.int32(KEY_CLAMP)
+    half = 0.5 * gain
+    inv_base = 1.0 / base
+    for q in range(lo, hi):
+        m = nbr[q]
+        ux = st[m, 2]
+        uy = st[m, 3]
+        rx = mx - st[m, 0]
+        ry = my - st[m, 1]
+        wx = vix - ux
+        wy = viy - uy
+        c += _maybe_broken(rx, ry, wx, wy, ux, uy, 0.0, True, vx, vy, ugx, ugy, rng2, lag, gain,
+                           base, 0.0)
+        key = min(key, _bound_key(rx, ry, wx, wy, lag, half, base, inv_base))
+    return c, key
+
+
+@numba.njit(cache=True, error_model="numpy")
+def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base):
+    """:func:`screen_slots` for a slot whose candidates are all active (``base`` > 0), and
+    the least :func:`_bound_key` over them, in range or not: in ``KEY_SCALE`` units, how
+    large |v - u^g| may be with none of the slot's half-planes screened in."""
+    return _screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base)
 
 
 @numba.njit(cache=True, error_model="numpy")

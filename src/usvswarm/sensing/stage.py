@@ -22,7 +22,15 @@ from usvswarm.numerics import sincos
 from usvswarm.params.guidance import SW_SPEED_MAX
 from usvswarm.params.sensing import BR_ITER, BR_RANGE, SN_DEAD_RECKONING, SN_PERIOD
 from usvswarm.sensing.aggregate import aggregate_perceived
-from usvswarm.sensing.barrier import barrier_terms, constraints, project, screen_slots, violated
+from usvswarm.sensing.barrier import (
+    KEY_SCALE,
+    barrier_terms,
+    constraints,
+    project,
+    screen_slots,
+    screen_slots_bound,
+    violated,
+)
 from usvswarm.sensing.comm import RING, broadcast, perceive
 from usvswarm.sensing.neighbours import csr_within, moved_apart
 
@@ -36,12 +44,14 @@ F_PERCEIVE, F_BARRIER, F_COMM, F_NFLAGS = 0, 1, 2, 3
 def workspace(n: int, comm_state=None):
     """Engine-owned arrays: (ref_pos (N,2), built (1,) bool, ring, count, next_send,
     barrier_acted (N,) bool: the filter changed the reference since the last record, and the
-    scratch of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), v_ref (N,2))."""
+    state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
+    (N,), spread (N,), drift (4,), kept at (step, builds) (2,) int64)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
-            np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.empty((n, 2)))
+            np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
+            np.zeros(n), np.zeros(4), np.full(2, -2, np.int64))
 
 
 @numba.njit(cache=True)
@@ -207,46 +217,133 @@ def slots_cover(vel, active, visibility_m, predict_s, barrier):
     return reach >= barrier[BR_RANGE]
 
 
+#: the slack bounds are kept only for a margin base >= this (m) (their tolerance has 1/base)
+BOUND_BASE_MIN_M = 0.01
+
+
 @numba.njit(cache=True, inline="always")
-def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pend, nbr, nf,
-                        barrier, swarm_params, speed_ref, heading_ref, acted, ws):
+def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag, dt, kept):
+    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``; returns
+    (largest spread, every slot active).
+
+    When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
+    spread s_k = |dx_k - c| + 2 lag |dv_k - c_v| goes into ``spread``: a pair's kappa
+    (:func:`~usvswarm.sensing.barrier._bound_key`) falls by at most gain/2 (|dr| + 2 lag |dw|)
+    in the step, and |dr_kj| = |(dx_k - c) - (dx_j - c)| <= s_k + s_j for any c (a common
+    shift changes no distance; likewise dw). c, c_v (``drift``) are the last step's mean
+    changes, or dt times the mean velocity and 0 after a step that was not kept."""
+    sx = 0.0
+    sy = 0.0
+    su = 0.0
+    sv = 0.0
+    big = 0.0
+    na = 0
+    cx = drift[0]
+    cy = drift[1]
+    cu = drift[2]
+    cv = drift[3]
+    for k in numba.prange(nf):
+        i = perm[k]
+        x = meas[i, 0]
+        y = meas[i, 1]
+        u = vel[i, 0]
+        v = vel[i, 1]
+        if kept:
+            dx = x - st[k, 0]
+            dy = y - st[k, 1]
+            du = u - st[k, 2]
+            dv = v - st[k, 3]
+            sx += dx
+            sy += dy
+            su += du
+            sv += dv
+            dx -= cx
+            dy -= cy
+            du -= cu
+            dv -= cv
+            e = math.sqrt(dx * dx + dy * dy) + 2.0 * lag * math.sqrt(du * du + dv * dv)
+            spread[k] = e
+            big = max(big, e)
+        else:
+            sx += dt * u
+            sy += dt * v
+        st[k, 0] = x
+        st[k, 1] = y
+        st[k, 2] = u
+        st[k, 3] = v
+        acts[k] = active[i]
+        na += active[i]
+    m = max(nf, 1)
+    drift[0] = sx / m
+    drift[1] = sy / m
+    drift[2] = su / m
+    drift[3] = sv / m
+    return big, na == nf
+
+
+@numba.njit(cache=True, inline="always")
+def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid, pend, nbr, nf,
+                        builds, step, dt, barrier, swarm_params, speed_ref, heading_ref, acted,
+                        ws):
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
-    vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``), when
-    :func:`slots_cover` holds: no candidate list of its own. Measured positions,
-    velocities and activity are gathered by slot for the screen
+    vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``, the active ones
+    before ``pmid[k]``), when :func:`slots_cover` holds: no candidate list of its own.
+    Measured positions, velocities and activity are gathered by slot for the screen
     (:func:`~usvswarm.sensing.barrier.screen_slots`); a vehicle it flags is filtered
     exactly on its own candidates, as :func:`barrier_stage` would. ``ws``: the engine's
-    work space (:func:`workspace`), whose scratch arrays it uses."""
+    work space (:func:`workspace`), whose scratch arrays it uses. Returns how many slots
+    were screened.
+
+    **Slack bounds** (they save screens and change no result). A screened slot whose
+    candidates are all active keeps K_k = min_j kappa_kj over its candidates
+    (:func:`~usvswarm.sensing.barrier.screen_slots_bound`): while |v - u^g| <= K_k the
+    screen finds nothing. Each later step lowers K_k by the most a kappa can have fallen,
+    gain/2 (s_k + max_j s_j) (:func:`_gather_slots`), and a vehicle still within its bound
+    is not screened. The bounds hold while the list is the same (``builds``: the guidance's
+    count of Verlet builds) and the steps consecutive (``step``: the step index, ``dt`` its
+    length); otherwise every slot is screened afresh."""
     vmax = swarm_params[SW_SPEED_MAX]
     stride = 0 if cur.shape[0] == 1 else 1
     rng2, lag, gain, base, _ = barrier_terms(barrier)
     n = meas.shape[0]
     st = ws[6]  # measured x, y, v_x, v_y by slot (one cache line per candidate)
     acts = ws[7]
-    vref = ws[8]  # the references as ground velocities, for the screen only
+    bound = ws[8]  # K_k by slot (m/s)
+    spread = ws[9]  # s_k by slot (m)
+    drift = ws[10]  # (c, c_v) of the spreads
+    keep = ws[11]  # (step, Verlet builds) of the bounds
+    kept = keep[0] == step - 1 and keep[1] == builds and base >= BOUND_BASE_MIN_M
+    big, all_active = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag,
+                                    dt, kept)
+    keep[0] = step
+    keep[1] = builds
+    fall = 0.5 * gain * (1.0 + 1e-9)
     for i in numba.prange(n):
-        sn, cs = sincos(heading_ref[i])
-        vref[i, 0] = speed_ref[i] * cs + (cur[i * stride, 0] if comp else 0.0)
-        vref[i, 1] = speed_ref[i] * sn + (cur[i * stride, 1] if comp else 0.0)
-    for k in numba.prange(nf):
-        i = perm[k]
-        st[k, 0] = meas[i, 0]
-        st[k, 1] = meas[i, 1]
-        st[k, 2] = vel[i, 0]
-        st[k, 3] = vel[i, 1]
-        acts[k] = active[i]
-    all_active = True
-    for i in range(n):
         acted[i] = False
-        all_active &= active[i]
+    screened = 0
     for k in numba.prange(nf):
         i = perm[k]
+        b = bound[k] - fall * (spread[k] + big) - 1e-12 if kept else -np.inf
+        bound[k] = -np.inf
         if not active[i]:
             continue
+        sn, cs = sincos(heading_ref[i])
+        rvx = speed_ref[i] * cs + (cur[i * stride, 0] if comp else 0.0)  # the reference as a
+        rvy = speed_ref[i] * sn + (cur[i * stride, 1] if comp else 0.0)  # ground velocity
+        if b > 0.0 and (rvx - ugx) ** 2 + (rvy - ugy) ** 2 <= b * b:
+            bound[k] = b  # within its slack bound: the screen would find nothing
+            continue
+        screened += 1
         lo = ptr[k]
         hi = pend[k]
-        if screen_slots(k, vref[i, 0], vref[i, 1], lo, hi, nbr, st, acts, all_active, ugx, ugy,
-                        rng2, lag, gain, base) == 0:
+        if pmid[k] == hi and base >= BOUND_BASE_MIN_M:
+            c, key = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain,
+                                        base)
+            bound[k] = key / KEY_SCALE
+        else:
+            c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, lag,
+                             gain, base)
+        if c == 0:
             continue
         vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
         m = hi - lo
@@ -260,3 +357,4 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pend,
         acted[i] = _filter_one(i, vx, vy, cx, cy, 0, m, meas, vel, ugx, ugy, ids, p_pos, p_vel,
                                p_age, p_ok, p_act, False, barrier, vmax, np.empty((m, 4)),
                                np.empty((m, 2)), speed_ref, heading_ref)
+    return screened

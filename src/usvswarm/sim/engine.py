@@ -46,7 +46,7 @@ import numpy as np
 from usvswarm.errors import SimulationError
 from usvswarm.guidance.step import guidance_step_neighbours, held_course, neighbour_state_for
 from usvswarm.guidance.swarm import SwarmParams, land_lookup
-from usvswarm.guidance.verlet import I_NF, verlet_in_use
+from usvswarm.guidance.verlet import I_BUILDS, I_NF, verlet_in_use
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.memory import check_fits
 from usvswarm.params.guidance import (
@@ -175,7 +175,8 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
                     and slots_cover(vel, active, sw_p[SW_VISIBILITY], predict, br_p)):
                 # ideal sensing: the guidance's Verlet list holds every pair the filter sees
                 barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3],
-                                    nb[5], nb[6], nb[9][I_NF], br_p, sw_p, sref, href, acted, ws)
+                                    nb[4], nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], k, dt,
+                                    br_p, sw_p, sref, href, acted, ws)
             else:
                 if not flags[F_PERCEIVE]:  # ideal sensing: each candidate as it measures itself
                     lists = staged_lists(state[:, 0:2], radius[0], ws, lists)
