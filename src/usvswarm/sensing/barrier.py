@@ -153,24 +153,6 @@ def _screen(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx,
     return c
 
 
-@numba.njit(cache=True, inline="always")
-def _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, lag, gain,
-                  base):
-    mx = st[k, 0]
-    my = st[k, 1]
-    vix = st[k, 2]
-    viy = st[k, 3]
-    c = 0
-    for q in range(lo, hi):
-        m = nbr[q]
-        ux = st[m, 2]
-        uy = st[m, 3]
-        act = True if all_active else acts[m]
-        c += _maybe_broken(mx - st[m, 0], my - st[m, 1], vix - ux, viy - uy, ux, uy, 0.0, act,
-                           vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
-    return c
-
-
 #: fixed-point unit of the slack bound (1/KEY_SCALE m/s): integer min-reductions vectorise,
 #: floating-point ones do not in numba
 KEY_SCALE = float(2**20)
@@ -196,8 +178,14 @@ def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
     return np.int32(x) - np.int32(1)
 
 
-@numba.njit(cache=True, inline="always")
-def _screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base):
+@numba.njit(cache=True, error_model="numpy")
+def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base):
+    """The screen of :func:`violated` for the vehicle in slot k of a slot-ordered candidate
+    list whose candidates are all active (``nbr[lo:hi]`` slots; ``st`` (slots, 4) = measured
+    x, y, v_x, v_y by slot, one cache line per candidate: the guidance's Verlet list, read
+    by the filter with ideal sensing), and the least :func:`_bound_key` over them, in range
+    or not: in ``KEY_SCALE`` units, how large |v - u^g| may be with none of the slot's
+    half-planes screened in (``base`` > 0)."""
     mx = st[k, 0]
     my = st[k, 1]
     vix = st[k, 2]
@@ -221,26 +209,21 @@ def _screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, b
 
 
 @numba.njit(cache=True, error_model="numpy")
-def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base):
-    """:func:`screen_slots` for a slot whose candidates are all active (``base`` > 0), and
-    the least :func:`_bound_key` over them, in range or not: in ``KEY_SCALE`` units, how
-    large |v - u^g| may be with none of the slot's half-planes screened in."""
-    return _screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def screen_slots(k, vx, vy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, lag, gain,
-                 base):
-    """The screen of :func:`violated` for the vehicle in slot k of a slot-ordered candidate list
-    (``nbr[lo:hi]`` slots; ``st`` (slots, 4) = measured x, y, v_x, v_y and ``acts`` the
-    activity by slot, one cache line per candidate; ``all_active``: no lost vehicle, so
-    ``acts`` is not read): the guidance's Verlet list, read by the filter with ideal
-    sensing."""
-    if all_active:
-        return _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, True, ugx, ugy, rng2, lag, gain,
-                             base)
-    return _screen_slots(k, vx, vy, lo, hi, nbr, st, acts, False, ugx, ugy, rng2, lag, gain,
-                         base)
+def screen_slots(k, vx, vy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, base):
+    """:func:`screen_slots_bound` (without the bound) for a slot with lost candidates:
+    ``acts`` is the activity by slot; against a lost one the whole half-plane holds."""
+    mx = st[k, 0]
+    my = st[k, 1]
+    vix = st[k, 2]
+    viy = st[k, 3]
+    c = 0
+    for q in range(lo, hi):
+        m = nbr[q]
+        ux = st[m, 2]
+        uy = st[m, 3]
+        c += _maybe_broken(mx - st[m, 0], my - st[m, 1], vix - ux, viy - uy, ux, uy, 0.0,
+                           acts[m], vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
+    return c
 
 
 @numba.njit(cache=True, inline="always")

@@ -224,7 +224,7 @@ BOUND_BASE_MIN_M = 0.01
 @numba.njit(cache=True, inline="always")
 def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag, dt, kept):
     """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``; returns
-    (largest spread, every slot active).
+    the largest spread.
 
     When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
     spread s_k = |dx_k - c| + 2 lag |dv_k - c_v| goes into ``spread``: a pair's kappa
@@ -237,7 +237,6 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag, dt,
     su = 0.0
     sv = 0.0
     big = 0.0
-    na = 0
     cx = drift[0]
     cy = drift[1]
     cu = drift[2]
@@ -272,13 +271,12 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag, dt,
         st[k, 2] = u
         st[k, 3] = v
         acts[k] = active[i]
-        na += active[i]
     m = max(nf, 1)
     drift[0] = sx / m
     drift[1] = sy / m
     drift[2] = su / m
     drift[3] = sv / m
-    return big, na == nf
+    return big
 
 
 @numba.njit(cache=True, inline="always")
@@ -289,7 +287,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``, the active ones
     before ``pmid[k]``), when :func:`slots_cover` holds: no candidate list of its own.
     Measured positions, velocities and activity are gathered by slot for the screen
-    (:func:`~usvswarm.sensing.barrier.screen_slots`); a vehicle it flags is filtered
+    (:func:`~usvswarm.sensing.barrier.screen_slots_bound`); a vehicle it flags is filtered
     exactly on its own candidates, as :func:`barrier_stage` would. ``ws``: the engine's
     work space (:func:`workspace`), whose scratch arrays it uses. Returns how many slots
     were screened.
@@ -313,7 +311,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     drift = ws[10]  # (c, c_v) of the spreads
     keep = ws[11]  # (step, Verlet builds) of the bounds
     kept = keep[0] == step - 1 and keep[1] == builds and base >= BOUND_BASE_MIN_M
-    big, all_active = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag,
+    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag,
                                     dt, kept)
     keep[0] = step
     keep[1] = builds
@@ -336,13 +334,12 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         screened += 1
         lo = ptr[k]
         hi = pend[k]
-        if pmid[k] == hi and base >= BOUND_BASE_MIN_M:
+        if pmid[k] == hi:  # every candidate active: screen and keep a bound
             c, key = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain,
                                         base)
-            bound[k] = key / KEY_SCALE
+            bound[k] = key / KEY_SCALE  # used only when kept (base >= BOUND_BASE_MIN_M)
         else:
-            c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, all_active, ugx, ugy, rng2, lag,
-                             gain, base)
+            c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, base)
         if c == 0:
             continue
         vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
