@@ -121,3 +121,18 @@ def test_nearest_across_the_seam_of_a_loop():
     path = SplinePath.from_waypoints([[0, 0], [50, 0], [50, 50], [0, 50], [0, 0]], "periodic")
     p = np.array([[-46.94126731437577, -47.485337070898055]])
     _check(path, p)
+
+
+@pytest.mark.parametrize("name", ["poly_s_curve", "spline_hairpin"])
+def test_nearest_near_centres_of_curvature(name):
+    """Points just inside a centre of curvature, where the distance along the path is
+    almost flat (f' = 1 - kappa |offset| -> 0): Newton alone crawls there, so the refinement
+    must still converge to the true nearest point."""
+    path = _PATHS[name]
+    s = np.linspace(0.05, 0.95, 7) * path.length
+    r, psi, kap = path.frame(s)
+    keep = np.abs(kap) > 1e-3
+    s, r, psi, kap = s[keep], r[keep], psi[keep], kap[keep]
+    normal = np.stack([-np.sin(psi), np.cos(psi)], axis=1) * np.sign(kap)[:, None]
+    for frac in (0.95, 0.99, 0.999):
+        _check(path, r + (frac / np.abs(kap))[:, None] * normal)

@@ -155,40 +155,52 @@ class _ArcLengthPath(ABC):
         tol = 2.0 * (2.0 * kmax * h * h / 8.0) + 1e-9 * max(1.0, self._length)
         return s_c, SegmentGrid(self.position(s_c)), h, tol
 
-    def _refine(self, pts: np.ndarray, s: np.ndarray, h: float, iters: int = 8):
-        """Bracketed Newton on f(s) = (r(s) - p) . t(s); f'(s) = 1 + kappa (r - p) . n.
+    def _refine(self, pts: np.ndarray, s: np.ndarray, h: float, reopen: int = 8):
+        """Safeguarded Newton on f(s) = (r(s) - p) . t(s); f'(s) = 1 + kappa (r - p) . n.
 
-        Returns ``s`` and ``r``, ``r'`` at it (at the last iterate when converged: the step
-        is then below 1e-13 length and moves the distance by its square). A bracket of
-        +-2 h is re-opened where Newton stops on its edge (a flat, far-away minimum).
+        Each point keeps a bracket, first +-2 h about its seed: f < 0 at an iterate moves
+        its lower end there (the distance still falls ahead), f >= 0 its upper end. A
+        Newton step that leaves the bracket, or a non-positive f', bisects instead, so the
+        iterates converge also where the distance is flat (a point near a centre of
+        curvature, f' -> 0). Stops when the step is below 1e-13 length; returns ``s`` and
+        ``r``, ``r'`` there. A window is re-opened (up to ``reopen`` times) where the
+        iterate ends on its edge (the minimum lies beyond it).
         """
-        lo = np.maximum(s - 2.0 * h, 0.0)
-        hi = np.minimum(s + 2.0 * h, self._length)
-        tol = 1e-13 * max(1.0, self._length)
-        for _ in range(iters):
-            r, d1, d2 = self._geometry(s)
+        L = self._length
+        w_lo = np.maximum(s - 2.0 * h, 0.0)
+        w_hi = np.minimum(s + 2.0 * h, L)
+        lo, hi = w_lo.copy(), w_hi.copy()
+        s = s.copy()
+        tol = 1e-13 * max(1.0, L)
+        todo = np.arange(s.size)
+        for _ in range(200):  # bisection alone needs < 40 halvings from 4 h to tol
+            r, d1, d2 = self._geometry(s[todo])
             sp = np.hypot(d1[:, 0], d1[:, 1])
             t = d1 / sp[:, None]
-            kap = _curv(d1, d2)
-            diff = r - pts
+            diff = r - pts[todo]
             f = np.einsum("ij,ij->i", diff, t)
-            fp = 1.0 + kap * (t[:, 0] * diff[:, 1] - t[:, 1] * diff[:, 0])
-            step = np.where(fp > 0.1, f / np.where(fp > 0.1, fp, 1.0), f)
-            s_new = np.clip(s - step, lo, hi)
-            done = np.abs(s_new - s) <= tol
-            if done.all():
+            fp = 1.0 + _curv(d1, d2) * (t[:, 0] * diff[:, 1] - t[:, 1] * diff[:, 0])
+            st = s[todo]
+            ahead = f < 0.0
+            lo[todo] = np.where(ahead, st, lo[todo])
+            hi[todo] = np.where(ahead, hi[todo], st)
+            a, b = lo[todo], hi[todo]
+            newton = st - f / np.where(fp > 0.0, fp, 1.0)
+            ok = (fp > 0.0) & (newton > a) & (newton < b)
+            s_new = np.where(ok, newton, 0.5 * (a + b))
+            s_new = np.where(f == 0.0, st, s_new)
+            s[todo] = s_new
+            todo = todo[(np.abs(s_new - st) > tol) & (b - a > tol)]
+            if todo.size == 0:
                 break
-            s = s_new
-        else:
-            r, d1, _ = self._geometry(s)
-            s_new = s
-        edge = ((s_new == lo) & (lo > 0.0)) | ((s_new == hi) & (hi < self._length))
-        if edge.any() and iters > 1:
+        r, d1, _ = self._geometry(s)
+        edge = (((s - w_lo) <= tol) & (w_lo > 0.0)) | (((w_hi - s) <= tol) & (w_hi < L))
+        if edge.any() and reopen > 0:
             i = np.flatnonzero(edge)
-            s_e, r_e, d1_e = self._refine(pts[i], s_new[i], h, iters - 1)
-            s_new, r, d1 = s_new.copy(), r.copy(), d1.copy()
-            s_new[i], r[i], d1[i] = s_e, r_e, d1_e
-        return s_new, r, d1
+            s_e, r_e, d1_e = self._refine(pts[i], s[i], h, reopen - 1)
+            r, d1 = r.copy(), d1.copy()
+            s[i], r[i], d1[i] = s_e, r_e, d1_e
+        return s, r, d1
 
 
 def _curv(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
