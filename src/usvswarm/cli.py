@@ -175,9 +175,9 @@ def _summary(sc, m: dict, out: Path, report: bool) -> str:
 def _compile_note() -> str:
     """Say so when the wall time includes numba's one-time compilation (first run)."""
     try:
-        from usvswarm.sim.engine import _advance, _advance_threaded
+        from usvswarm.sim.engine import KERNELS
 
-        if any(sum(k.stats.cache_misses.values()) for k in (_advance, _advance_threaded)):
+        if any(sum(k.stats.cache_misses.values()) for k in KERNELS):
             return " (includes one-time numba compilation; later runs load it from the cache)"
     except Exception:  # noqa: BLE001 - a note only
         pass

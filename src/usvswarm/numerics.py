@@ -2,20 +2,22 @@
 
 :func:`sincos` uses only + and x with selects, so a loop over vehicles that calls it
 vectorises (``math.sin``/``math.cos`` are calls to libm) and a SIMD lane gives the scalar
-code's bits.
+code's bits. :func:`compiled_variant` compiles one Python function several ways (serial
+and ``parallel=True``) with a cache file each.
 """
 
 from __future__ import annotations
 
 import math
 import struct
+import types
 from decimal import Decimal
 from fractions import Fraction
 
 import numba
 import numpy as np
 
-__all__ = ["sincos"]
+__all__ = ["sincos", "compiled_variant"]
 
 _TWO_OVER_PI = 2.0 / math.pi
 
@@ -72,3 +74,18 @@ def sincos(x):
     sn = -sn if quad >= 2.0 else sn
     cs = -cs if (quad == 1.0) | (quad == 2.0) else cs
     return sn, cs
+
+
+def compiled_variant(fn, suffix: str, *, parallel: bool = False, bind: dict | None = None):
+    """A numba kernel (``cache=True``) of a copy of the Python function ``fn`` named
+    ``fn.__qualname__ + suffix``: its own cache file, so one function can be compiled
+    serial and ``parallel=True`` side by side (numba's cache key does not hold the flags).
+    ``bind``: globals the copy sees instead of ``fn``'s (e.g. the threaded stages a step
+    loop calls); the rest are ``fn``'s module globals as they are at the call."""
+    glb = fn.__globals__ if bind is None else {**fn.__globals__, **bind}
+    copy = types.FunctionType(fn.__code__, glb, fn.__name__ + suffix, fn.__defaults__,
+                              fn.__closure__)
+    copy.__qualname__ = fn.__qualname__ + suffix
+    copy.__module__ = fn.__module__
+    copy.__doc__ = fn.__doc__
+    return numba.njit(cache=True, parallel=parallel)(copy)

@@ -18,10 +18,9 @@ Each step, for the whole swarm at once (arrays, numba):
 6. :func:`usvswarm.vehicles.vehicle_step`: each vehicle's controllers and dynamics track the
    references under the sea current (Eq. 2).
 
-COLREGs decisions are taken between chunks of steps (:mod:`usvswarm.sim.traffic_hooks`).
-The module is a little over 400 lines because the step is one numba kernel body (so the
-threaded and serial entry points stay bit-identical); what is set up before the first step
-lives in :mod:`usvswarm.sim.setup`.
+COLREGs decisions are taken between chunks of steps (:mod:`usvswarm.sim.traffic_hooks`);
+what is set up before the first step lives in :mod:`usvswarm.sim.setup`, the stages of a
+step in :mod:`usvswarm.sim.stages`.
 The run stops when the barycentre reaches the path's end (capture radius) or at ``t_max``.
 Records are kept every ``record_dt_s`` in arrays that start at one chunk of steps and double
 when full, so memory follows the simulated time, not ``t_max_s``; the working set is checked
@@ -29,10 +28,10 @@ against the available memory before the first step (:mod:`usvswarm.memory`).
 Any non-finite state raises :class:`~usvswarm.errors.SimulationError` naming the time and
 the vehicle. Randomness (initial jitter, GPS noise) comes only from the ``rng`` passed in.
 
-One body, two compiled entry points: :func:`_advance` (one thread, small swarms) and
-:func:`_advance_threaded` (``parallel=True``: the per-vehicle ``prange`` loops of the
-inlined guidance and vehicle kernels run on all numba threads, from ``THREADED_MIN_N``
-vehicles). Nothing is summed across threads, so both give the same numbers bit for bit.
+One step loop, compiled twice: :data:`_advance` (one thread, small swarms) calls the
+serial stages, :data:`_advance_threaded` the ``parallel=True`` ones (their per-vehicle
+``prange`` loops run on all numba threads, from ``THREADED_MIN_N`` vehicles). Nothing that
+changes a result is summed across threads, so both give the same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -44,33 +43,17 @@ import numba
 import numpy as np
 
 from usvswarm.errors import SimulationError
-from usvswarm.guidance.step import guidance_step_neighbours, held_course, neighbour_state_for
+from usvswarm.guidance.step import neighbour_state_for
 from usvswarm.guidance.swarm import SwarmParams, land_lookup
-from usvswarm.guidance.verlet import I_BUILDS, I_NF, verlet_in_use
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.memory import check_fits
-from usvswarm.params.guidance import (
-    SW_SPEED_MAX,
-    SW_SPEED_MIN,
-    SW_VISIBILITY,
-    VT_COMPENSATE,
-    VT_SPEED,
-)
-from usvswarm.params.reference import RF_LEAD, RF_ON, RF_PREDICT, ReferenceParams
+from usvswarm.numerics import compiled_variant
+from usvswarm.params.guidance import SW_SPEED_MAX, SW_SPEED_MIN
+from usvswarm.params.reference import RF_ON, RF_PREDICT, ReferenceParams
 from usvswarm.params.sensing import BarrierParams, SensingParams
 from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
 from usvswarm.params.vehicles import VehicleModel
-from usvswarm.sensing.stage import (
-    F_BARRIER,
-    F_PERCEIVE,
-    barrier_stage,
-    barrier_stage_slots,
-    fill_direct,
-    no_lists,
-    perceive_stage,
-    slots_cover,
-    staged_lists,
-)
+from usvswarm.sensing.stage import F_BARRIER, F_PERCEIVE, no_lists
 from usvswarm.sim.result import SimResult
 from usvswarm.sim.setup import copy_sens as _copy_sens
 from usvswarm.sim.setup import gps_noise, initial_formation
@@ -79,10 +62,21 @@ from usvswarm.sim.setup import new_records as _new_records
 from usvswarm.sim.setup import record_bytes as _record_bytes
 from usvswarm.sim.setup import sensing_tuple as _sensing_tuple
 from usvswarm.sim.setup import traffic_hook as _traffic_hook
-from usvswarm.traffic.domain import ship_repulsion_kernel
+from usvswarm.sim.stages import (
+    SERIAL,
+    THREADED,
+    barrier,
+    first_nonfinite,
+    guidance,
+    measure,
+    perceive,
+    predict,
+    shape,
+    ship_repulsion,
+    vehicles,
+)
 from usvswarm.vehicles import initial_state, params_array
-from usvswarm.vehicles.base import as_vehicle_model, ground_velocity_one, vehicle_step
-from usvswarm.vehicles.reference import shape_references
+from usvswarm.vehicles.base import as_vehicle_model
 
 __all__ = ["SimConfig", "Formation", "simulate", "initial_formation", "gps_noise",
            "THREADED_MIN_N"]
@@ -95,19 +89,18 @@ STATUS_NONFINITE = 2
 THREADED_MIN_N = 256
 
 
-@numba.njit(cache=True, inline="always")
 def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
                   land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every,
                   rec, status, nb, sens, traf):
     """Advance ``n_steps`` fixed steps from step index ``k0``; records every ``record_every``.
 
-    Per-vehicle loops are ``prange`` (here and in the inlined guidance and vehicle kernels);
-    sums over vehicles (barycentre) stay serial, so both entry points give identical numbers.
-    ``rec`` holds the record arrays (see :func:`simulate`), ``status`` [code, t, vehicle],
-    ``nb`` the guidance's neighbour (Verlet-list) state, kept across steps; ``sens`` the
-    sensing, safety-filter and reference-shaping arrays (:func:`usvswarm.sim.setup.sensing_tuple`); ``traf`` =
-    (ships (n_steps, S, 4) ship states per step, ship_dom (S, 4) their domains, gain (1,))
-    for the last-resort domain repulsion (S = 0: no ships, nothing changes).
+    The step loop, compiled twice (:data:`_advance`, :data:`_advance_threaded`): its stages
+    are the kernels of :mod:`usvswarm.sim.stages`, serial or threaded. ``rec`` holds the
+    record arrays (see :func:`simulate`), ``status`` [code, t, vehicle], ``nb`` the
+    guidance's neighbour (Verlet-list) state, kept across steps; ``sens`` the sensing,
+    safety-filter and reference-shaping arrays (:func:`usvswarm.sim.setup.sensing_tuple`);
+    ``traf`` = (ships (n_steps, S, 4) ship states per step, ship_dom (S, 4) their domains,
+    gain (1,)) for the last-resort domain repulsion (S = 0: no ships, nothing changes).
 
     Each step: measured positions and velocities; with imperfect sensing, the perceived
     neighbours (:mod:`usvswarm.sensing`) and their aggregation sums; guidance on the
@@ -127,9 +120,7 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     active = np.empty(n, np.bool_)
     bad = np.empty(n, np.bool_)
     length = path_ds * (px.shape[0] - 1)
-    shaping = rf_p[RF_ON] != 0.0
-    predict = rf_p[RF_PREDICT] if shaping else 0.0
-    lead = rf_p[RF_LEAD]
+    predict_s = rf_p[RF_PREDICT] if rf_p[RF_ON] != 0.0 else 0.0
     gpos = np.empty((n, 2))
     cmd_h = np.empty(n)
     s_given = np.empty((n if flags[F_PERCEIVE] else 0, 2))
@@ -140,60 +131,22 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     for j in range(n_steps):
         k = k0 + j
         t = k * dt
-        for i in numba.prange(n):
-            vel[i, 0], vel[i, 1] = ground_velocity_one(state, i, cur2[0], cur2[1])
-            active[i] = t < loss_t[i]
-            meas[i, 0] = state[i, 0]
-            meas[i, 1] = state[i, 1]
-            if use_noise:
-                meas[i, 0] += noise[j, i, 0]
-                meas[i, 1] += noise[j, i, 1]
+        measure(state, t, loss_t, noise, j, use_noise, cur2, vel, active, meas)
         if flags[F_PERCEIVE]:
-            lists = staged_lists(state[:, 0:2], radius[0], ws, lists)
-            offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
-            perceive_stage(t, seed[0], state[:, 0:2], meas, vel, active, flags, sn_p, sw_p, ws,
-                           offsets, index, p_pos, p_vel, p_age, p_ok, p_act, s_given)
-        if predict > 0.0:
-            for i in numba.prange(n):
-                gpos[i, 0] = meas[i, 0] + predict * vel[i, 0]
-                gpos[i, 1] = meas[i, 1] + predict * vel[i, 1]
-        else:
-            gpos[:, :] = meas
-        s_dot, rho, nu, psi_star, sref, href, shore, arrived, nb = guidance_step_neighbours(
+            lists = perceive(t, seed[0], state, meas, vel, active, flags, sn_p, sw_p, ws,
+                             radius[0], lists, s_given)
+        predict(meas, vel, predict_s, gpos)
+        s_dot, rho, nu, psi_star, sref, href, shore, arrived, nb = guidance(
             gpos, vel, state[:, 2], active, s_vt[0], path_ds, px, py, ppsi, land_index, res,
             cur12, vt_p, sw_p, nb, s_given)
         if ships.shape[1] > 0:  # traffic: ship domains, outside the saturation
-            ship_repulsion_kernel(meas, active, ships[j], ship_dom, ship_gain[0],
-                                  sw_p[SW_SPEED_MIN], sw_p[SW_SPEED_MAX], sref, href, in_domain)
+            ship_repulsion(meas, active, ships[j], ship_dom, ship_gain[0], sw_p[SW_SPEED_MIN],
+                           sw_p[SW_SPEED_MAX], sref, href, in_domain)
         if flags[F_BARRIER] and not arrived:
-            u_star = vt_p[VT_SPEED]
-            psi_g = held_course(vt_p, psi_star)
-            ugx = u_star * math.cos(psi_g)
-            ugy = u_star * math.sin(psi_g)
-            comp = vt_p[VT_COMPENSATE] != 0.0
-            if (not flags[F_PERCEIVE] and verlet_in_use(nb, n)
-                    and slots_cover(vel, active, sw_p[SW_VISIBILITY], predict, br_p)):
-                # ideal sensing: the guidance's Verlet list holds every pair the filter sees
-                barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3],
-                                    nb[4], nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], k, dt,
-                                    br_p, sw_p, sref, href, acted, ws)
-            else:
-                if not flags[F_PERCEIVE]:  # ideal sensing: each candidate as it measures itself
-                    lists = staged_lists(state[:, 0:2], radius[0], ws, lists)
-                    offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
-                    fill_direct(meas, vel, active, index, p_pos, p_vel, p_age, p_ok, p_act)
-                offsets, index, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = lists
-                barrier_stage(meas, vel, active, ugx, ugy, cur12, comp, offsets, index, p_pos,
-                              p_vel, p_age, p_ok, p_act, sn_p, br_p, sw_p, cn, corr, sref, href,
-                              acted)
-            for i in numba.prange(n):
-                acted_since[i] |= acted[i]
-        if shaping:
-            shape_references(sref, href, active, ref_state, dt, rf_p)
-            for i in numba.prange(n):
-                cmd_h[i] = href[i] + lead * ref_state[i, 1]
-        else:
-            cmd_h[:] = href
+            lists = barrier(k, dt, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p,
+                            br_p, predict_s, flags, nb, ws, radius[0], lists, sref, href, acted,
+                            acted_since)
+        shape(sref, href, active, ref_state, dt, rf_p, cmd_h)
         if k % record_every == 0 or arrived:
             m = r_k[0]
             if m < r_t.shape[0]:
@@ -234,39 +187,22 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
             return j
         s_new = s_vt[0] + s_dot * dt
         s_vt[0] = min(max(s_new, 0.0), length)
-        vehicle_step(model_id, state, sref, cmd_h, cur2, dt, veh_p, active)
-        for i in numba.prange(n):
-            ok = True
-            for c in range(state.shape[1]):
-                ok = ok & math.isfinite(state[i, c])
-            bad[i] = not ok
-        for i in range(n):
-            if bad[i]:
-                status[0] = STATUS_NONFINITE
-                status[1] = t + dt
-                status[2] = i
-                return j + 1
+        vehicles(model_id, state, sref, cmd_h, cur2, dt, veh_p, active)
+        i = first_nonfinite(state, bad)
+        if i >= 0:
+            status[0] = STATUS_NONFINITE
+            status[1] = t + dt
+            status[2] = i
+            return j + 1
     return n_steps
 
 
-@numba.njit(cache=True)
-def _advance(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py, ppsi,
-             land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p, record_every, rec, status,
-             nb, sens, traf):
-    """:func:`_advance_body` on one thread (the fastest for small swarms)."""
-    return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
-                         ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status, nb, sens, traf)
-
-
-@numba.njit(cache=True, parallel=True)
-def _advance_threaded(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
-                      ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                      record_every, rec, status, nb, sens, traf):
-    """:func:`_advance_body` with its per-vehicle loops on all numba threads (large swarms)."""
-    return _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_ds, px, py,
-                         ppsi, land_index, res, cur2, cur12, vt_p, sw_p, model_id, veh_p,
-                         record_every, rec, status, nb, sens, traf)
+#: the step loop on one thread (the fastest for small swarms)
+_advance = compiled_variant(_advance_body, "_serial")
+#: the step loop whose stages run their per-vehicle loops on all numba threads (large swarms)
+_advance_threaded = compiled_variant(_advance_body, "_threaded", bind=THREADED)
+#: every kernel a simulation may compile (the CLI says when a run included compiling)
+KERNELS = (_advance, _advance_threaded, *SERIAL.values(), *THREADED.values())
 
 
 def _kernel_for(n: int, threads: int):
