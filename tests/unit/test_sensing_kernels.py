@@ -176,6 +176,37 @@ def test_barrier_dykstra_is_the_projection_on_two_half_planes():
     assert np.linalg.norm(out[0] - best) < 0.01
 
 
+def _dykstra_all_passes(v, rows, iterations):
+    """Dykstra's cyclic projection, every pass run (plain Python floats: IEEE doubles)."""
+    vx, vy = float(v[0]), float(v[1])
+    if all(nx * vx + ny * vy >= b for nx, ny, b in rows):
+        return vx, vy
+    corr = [[0.0, 0.0] for _ in rows]
+    for _ in range(iterations):
+        for e, (nx, ny, b) in enumerate(rows):
+            yx, yy = vx + corr[e][0], vy + corr[e][1]
+            s = nx * yx + ny * yy - b
+            px, py = (yx - s * nx, yy - s * ny) if s < 0.0 else (yx, yy)
+            corr[e] = [yx - px, yy - py]
+            vx, vy = px, py
+    return vx, vy
+
+
+@settings(max_examples=60, deadline=None)
+@given(angles=st.lists(st.floats(-math.pi, math.pi), min_size=1, max_size=6),
+       offsets=st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6),
+       v=st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0)),
+       iterations=st.integers(1, 30))
+def test_dykstra_stops_early_only_at_a_fixed_point(angles, offsets, v, iterations):
+    """project() leaves out passes only once a pass changed nothing: its result is that of
+    every pass run, bit for bit (one, two, up to six half-planes)."""
+    rows = [(math.cos(a), math.sin(a), b) for a, b in zip(angles, offsets)]
+    cn = np.array([[nx, ny, b, 1.0] for nx, ny, b in rows])
+    corr = np.zeros((len(rows), 2))
+    got = barrier.project(v[0], v[1], 0, len(rows), cn, corr, iterations)[:2]
+    assert got == _dykstra_all_passes(v, rows, iterations)
+
+
 def test_barrier_takes_all_the_responsibility_against_a_lost_vehicle():
     # a lost neighbour drifting at 0.4 m/s towards vehicle 0 does not do its half: 0 must
     # keep the whole pair's closing rate at gain h (here 0.5 m/s), so it backs off
@@ -319,7 +350,7 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
         for j, ws in enumerate((kept_ws, stage.workspace(n))):
             s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
             c = stage.barrier_stage_slots(meas, vel, act, ug[0], ug[1], cur, False, nb[2], nb[3],
-                                          nb[4], nb[5], nb[6], nb[9][I_NF], builds, k, dt, bp, sw,
+                                          nb[4], nb[5], nb[6], nb[9][I_NF], builds, k, bp, sw,
                                           s, h, acted, ws)
             screened[j] += c
             out.append((s, h, acted))
@@ -378,7 +409,7 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
         s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
         if slots:
             stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[4],
-                                      nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0, 0.1, bp,
+                                      nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0, bp,
                                       sw, s, h, acted, stage.workspace(n))
         else:
             off, idx = neighbours.csr_within(meas, 15.0)

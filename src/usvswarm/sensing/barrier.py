@@ -241,7 +241,8 @@ def violated(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx
 @numba.njit(cache=True, inline="always")
 def project(vx, vy, lo, hi, cn, corr, iterations):
     """Dykstra's projection of (vx, vy) on {v : n_e . v >= b_e, e in [lo, hi) on}; unchanged
-    (and False) if inside."""
+    (and False) if inside. ``iterations`` passes, fewer when a pass leaves the iterate and
+    every correction as they were, bit for bit: every later pass would repeat it."""
     inside = True
     for e in range(lo, hi):
         if cn[e, 3] != 0.0 and cn[e, 0] * vx + cn[e, 1] * vy < cn[e, 2]:
@@ -253,6 +254,7 @@ def project(vx, vy, lo, hi, cn, corr, iterations):
         corr[e, 0] = 0.0
         corr[e, 1] = 0.0
     for _ in range(iterations):
+        moved = False
         for e in range(lo, hi):
             if cn[e, 3] == 0.0:
                 continue
@@ -266,8 +268,13 @@ def project(vx, vy, lo, hi, cn, corr, iterations):
             else:
                 px = yx
                 py = yy
-            corr[e, 0] = yx - px
-            corr[e, 1] = yy - py
+            qx = yx - px
+            qy = yy - py
+            moved |= (qx != corr[e, 0]) | (qy != corr[e, 1]) | (px != vx) | (py != vy)
+            corr[e, 0] = qx
+            corr[e, 1] = qy
             vx = px
             vy = py
+        if not moved:
+            break
     return vx, vy, True

@@ -45,13 +45,16 @@ def workspace(n: int, comm_state=None):
     """Engine-owned arrays: (ref_pos (N,2), built (1,) bool, ring, count, next_send,
     barrier_acted (N,) bool: the filter changed the reference since the last record, and the
     state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
-    (N,), spread (N,), drift (4,), kept at (step, builds) (2,) int64)."""
+    (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds) (2,)
+    int64, the references as ground velocities by vehicle and by slot (2, N), the slots to
+    screen (N,) int64)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
             np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
-            np.zeros(n), np.zeros(4), np.full(2, -2, np.int64))
+            np.zeros(n), np.zeros(4), np.full(2, -2, np.int64), np.empty((2, n)),
+            np.empty((2, n)), np.empty(n, np.int64))
 
 
 @numba.njit(cache=True)
@@ -222,25 +225,45 @@ BOUND_BASE_MIN_M = 0.01
 
 
 @numba.njit(cache=True, inline="always")
-def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag, dt, kept):
-    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``; returns
-    the largest spread.
+def _shift(meas, vel, drift):
+    """(c_x, c_y, c_u, c_v): the change of the swarm's mean measured position and velocity
+    since the last call, whose means ``drift`` keeps (plain loops: the same sums serial and
+    threaded)."""
+    n = meas.shape[0]
+    sx = 0.0
+    sy = 0.0
+    su = 0.0
+    sv = 0.0
+    for i in range(n):
+        sx += meas[i, 0]
+        sy += meas[i, 1]
+        su += vel[i, 0]
+        sv += vel[i, 1]
+    m = max(n, 1)
+    sx /= m
+    sy /= m
+    su /= m
+    sv /= m
+    c = (sx - drift[0], sy - drift[1], su - drift[2], sv - drift[3])
+    drift[0] = sx
+    drift[1] = sy
+    drift[2] = su
+    drift[3] = sv
+    return c
+
+
+@numba.njit(cache=True, inline="always")
+def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c):
+    """Measured x, y, v_x, v_y, activity and the reference as a ground velocity (``rv``,
+    by vehicle) by slot into ``st``, ``acts`` and ``rvs``.
 
     When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
     spread s_k = |dx_k - c| + 2 lag |dv_k - c_v| goes into ``spread``: a pair's kappa
     (:func:`~usvswarm.sensing.barrier._bound_key`) falls by at most gain/2 (|dr| + 2 lag |dw|)
     in the step, and |dr_kj| = |(dx_k - c) - (dx_j - c)| <= s_k + s_j for any c (a common
-    shift changes no distance; likewise dw). c, c_v (``drift``) are the last step's mean
-    changes, or dt times the mean velocity and 0 after a step that was not kept."""
-    sx = 0.0
-    sy = 0.0
-    su = 0.0
-    sv = 0.0
-    big = 0.0
-    cx = drift[0]
-    cy = drift[1]
-    cu = drift[2]
-    cv = drift[3]
+    shift changes no distance; likewise dw). c, c_v: the swarm's mean changes
+    (:func:`_shift`). No reduction in the loop, so it vectorises."""
+    cx, cy, cu, cv = c
     for k in numba.prange(nf):
         i = perm[k]
         x = meas[i, 0]
@@ -248,41 +271,23 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag, dt,
         u = vel[i, 0]
         v = vel[i, 1]
         if kept:
-            dx = x - st[k, 0]
-            dy = y - st[k, 1]
-            du = u - st[k, 2]
-            dv = v - st[k, 3]
-            sx += dx
-            sy += dy
-            su += du
-            sv += dv
-            dx -= cx
-            dy -= cy
-            du -= cu
-            dv -= cv
-            e = math.sqrt(dx * dx + dy * dy) + 2.0 * lag * math.sqrt(du * du + dv * dv)
-            spread[k] = e
-            big = max(big, e)
-        else:
-            sx += dt * u
-            sy += dt * v
+            dx = x - st[k, 0] - cx
+            dy = y - st[k, 1] - cy
+            du = u - st[k, 2] - cu
+            dv = v - st[k, 3] - cv
+            spread[k] = math.sqrt(dx * dx + dy * dy) + 2.0 * lag * math.sqrt(du * du + dv * dv)
         st[k, 0] = x
         st[k, 1] = y
         st[k, 2] = u
         st[k, 3] = v
         acts[k] = active[i]
-    m = max(nf, 1)
-    drift[0] = sx / m
-    drift[1] = sy / m
-    drift[2] = su / m
-    drift[3] = sv / m
-    return big
+        rvs[0, k] = rv[0, i]
+        rvs[1, k] = rv[1, i]
 
 
 @numba.njit(cache=True, inline="always")
 def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid, pend, nbr, nf,
-                        builds, step, dt, barrier, swarm_params, speed_ref, heading_ref, acted,
-                        ws):
+                        builds, step, barrier, swarm_params, speed_ref, heading_ref, acted, ws):
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
     vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``, the active ones
     before ``pmid[k]``), when :func:`slots_cover` holds: no candidate list of its own.
@@ -298,8 +303,8 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     screen finds nothing. Each later step lowers K_k by the most a kappa can have fallen,
     gain/2 (s_k + max_j s_j) (:func:`_gather_slots`), and a vehicle still within its bound
     is not screened. The bounds hold while the list is the same (``builds``: the guidance's
-    count of Verlet builds) and the steps consecutive (``step``: the step index, ``dt`` its
-    length); otherwise every slot is screened afresh."""
+    count of Verlet builds) and the steps consecutive (``step``: the step index); otherwise
+    every slot is screened afresh."""
     vmax = swarm_params[SW_SPEED_MAX]
     stride = 0 if cur.shape[0] == 1 else 1
     rng2, lag, gain, base, _ = barrier_terms(barrier)
@@ -308,30 +313,42 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     acts = ws[7]
     bound = ws[8]  # K_k by slot (m/s)
     spread = ws[9]  # s_k by slot (m)
-    drift = ws[10]  # (c, c_v) of the spreads
+    drift = ws[10]  # the swarm's mean position and velocity at the last step
     keep = ws[11]  # (step, Verlet builds) of the bounds
     kept = keep[0] == step - 1 and keep[1] == builds and base >= BOUND_BASE_MIN_M
-    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, drift, lag,
-                                    dt, kept)
+    rv = ws[12]  # the reference as a ground velocity (rows x, y), by vehicle
+    rvs = ws[13]  # ... by slot
+    todo = ws[14]  # the slots to screen
+    for i in numba.prange(n):  # vectorises (sincos; x and y in rows of their own)
+        acted[i] = False
+        sn, cs = sincos(heading_ref[i])
+        rv[0, i] = speed_ref[i] * cs + (cur[i * stride, 0] if comp else 0.0)
+        rv[1, i] = speed_ref[i] * sn + (cur[i * stride, 1] if comp else 0.0)
+    c = _shift(meas, vel, drift)
+    kept = kept and math.isfinite(c[0] + c[1] + c[2] + c[3])
+    _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c)
     keep[0] = step
     keep[1] = builds
+    big = 0.0
+    if kept:
+        for k in range(nf):
+            big = max(big, spread[k])
     fall = 0.5 * gain * (1.0 + 1e-9)
-    for i in numba.prange(n):
-        acted[i] = False
     screened = 0
-    for k in numba.prange(nf):
-        i = perm[k]
+    for k in range(nf):  # the slack-bound test, in slot order; the screens come after
         b = bound[k] - fall * (spread[k] + big) - 1e-12 if kept else -np.inf
-        bound[k] = -np.inf
-        if not active[i]:
-            continue
-        sn, cs = sincos(heading_ref[i])
-        rvx = speed_ref[i] * cs + (cur[i * stride, 0] if comp else 0.0)  # the reference as a
-        rvy = speed_ref[i] * sn + (cur[i * stride, 1] if comp else 0.0)  # ground velocity
-        if b > 0.0 and (rvx - ugx) ** 2 + (rvy - ugy) ** 2 <= b * b:
-            bound[k] = b  # within its slack bound: the screen would find nothing
-            continue
-        screened += 1
+        ex = rvs[0, k] - ugx
+        ey = rvs[1, k] - ugy
+        within = acts[k] and b > 0.0 and ex * ex + ey * ey <= b * b
+        bound[k] = b if within else -np.inf  # within: the screen would find nothing
+        if acts[k] and not within:
+            todo[screened] = k
+            screened += 1
+    for w in numba.prange(screened):
+        k = todo[w]
+        rvx = rvs[0, k]
+        rvy = rvs[1, k]
+        i = perm[k]
         lo = ptr[k]
         hi = pend[k]
         if pmid[k] == hi:  # every candidate active: screen and keep a bound

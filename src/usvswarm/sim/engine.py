@@ -143,8 +143,8 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
             ship_repulsion(meas, active, ships[j], ship_dom, ship_gain[0], sw_p[SW_SPEED_MIN],
                            sw_p[SW_SPEED_MAX], sref, href, in_domain)
         if flags[F_BARRIER] and not arrived:
-            lists = barrier(k, dt, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p,
-                            br_p, predict_s, flags, nb, ws, radius[0], lists, sref, href, acted,
+            lists = barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_p,
+                            predict_s, flags, nb, ws, radius[0], lists, sref, href, acted,
                             acted_since)
         shape(sref, href, active, ref_state, dt, rf_p, cmd_h)
         if k % record_every == 0 or arrived:

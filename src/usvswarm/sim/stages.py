@@ -79,8 +79,8 @@ def _predict(meas, vel, predict_s, gpos):
         gpos[:, :] = meas
 
 
-def _barrier(k, dt, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_p,
-             predict_s, flags, nb, ws, radius_m, lists, sref, href, acted, acted_since):
+def _barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_p, predict_s,
+             flags, nb, ws, radius_m, lists, sref, href, acted, acted_since):
     """The barrier filter on every vehicle's references (in place; ``acted``: where it
     changed them, OR-ed into ``acted_since``); returns the candidate lists.
 
@@ -97,7 +97,7 @@ def _barrier(k, dt, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p,
             and slots_cover(vel, active, sw_p[SW_VISIBILITY], predict_s, br_p)):
         # ideal sensing: the guidance's Verlet list holds every pair the filter sees
         barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3], nb[4],
-                            nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], k, dt, br_p, sw_p,
+                            nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], k, br_p, sw_p,
                             sref, href, acted, ws)
     else:
         if not flags[F_PERCEIVE]:  # ideal sensing: each candidate as it measures itself
