@@ -76,8 +76,10 @@ def sincos(x):
     return sn, cs
 
 
-def compiled_variant(fn, suffix: str, *, parallel: bool = False, bind: dict | None = None):
-    """A numba kernel (``cache=True``) of a copy of the Python function ``fn`` named
+def compiled_variant(fn, suffix: str, *, parallel: bool = False, bind: dict | None = None,
+                     cache: bool = True):
+    """A numba kernel (``cache=True`` unless ``cache`` is False) of a copy of the Python
+    function ``fn`` named
     ``fn.__qualname__ + suffix``: its own cache file, so one function can be compiled
     serial and ``parallel=True`` side by side (numba's cache key does not hold the flags).
     ``bind``: globals the copy sees instead of ``fn``'s (e.g. the threaded stages a step
@@ -88,4 +90,4 @@ def compiled_variant(fn, suffix: str, *, parallel: bool = False, bind: dict | No
     copy.__qualname__ = fn.__qualname__ + suffix
     copy.__module__ = fn.__module__
     copy.__doc__ = fn.__doc__
-    return numba.njit(cache=True, parallel=parallel)(copy)
+    return numba.njit(cache=cache, parallel=parallel)(copy)

@@ -199,8 +199,12 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
 
 #: the step loop on one thread (the fastest for small swarms)
 _advance = compiled_variant(_advance_body, "_serial")
-#: the step loop whose stages run their per-vehicle loops on all numba threads (large swarms)
-_advance_threaded = compiled_variant(_advance_body, "_threaded", bind=THREADED)
+#: the step loop whose stages run their per-vehicle loops on all numba threads (large swarms);
+#: not cached (about 8 s to compile, once per process): a cached kernel that calls
+#: ``parallel=True`` kernels can crash numba when another process loads its cache (numba
+#: issue 8578; seen here with numba 0.68), while cached parallel kernels called from an
+#: uncached one load like any other
+_advance_threaded = compiled_variant(_advance_body, "_threaded", bind=THREADED, cache=False)
 #: every kernel a simulation may compile (the CLI says when a run included compiling)
 KERNELS = (_advance, _advance_threaded, *SERIAL.values(), *THREADED.values())
 
