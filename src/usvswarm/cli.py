@@ -175,10 +175,15 @@ def _summary(sc, m: dict, out: Path, report: bool) -> str:
 def _compile_note() -> str:
     """Say so when the wall time includes numba's one-time compilation (first run)."""
     try:
-        from usvswarm.sim.engine import KERNELS
+        from usvswarm.sim.engine import KERNELS, KERNELS_UNCACHED
 
-        if any(sum(k.stats.cache_misses.values()) for k in KERNELS):
+        def compiled(kernels):
+            return any(sum(k.stats.cache_misses.values()) for k in kernels)
+
+        if compiled(KERNELS):
             return " (includes one-time numba compilation; later runs load it from the cache)"
+        if compiled(KERNELS_UNCACHED):
+            return " (includes compiling the threaded step loop, once per process)"
     except Exception:  # noqa: BLE001 - a note only
         pass
     return ""

@@ -79,9 +79,9 @@ def sincos(x):
 def compiled_variant(fn, suffix: str, *, parallel: bool = False, bind: dict | None = None,
                      cache: bool = True):
     """A numba kernel (``cache=True`` unless ``cache`` is False) of a copy of the Python
-    function ``fn`` named
-    ``fn.__qualname__ + suffix``: its own cache file, so one function can be compiled
-    serial and ``parallel=True`` side by side (numba's cache key does not hold the flags).
+    function ``fn`` named ``fn.__qualname__ + suffix``: its own cache file, so one function
+    can be compiled serial and ``parallel=True`` side by side (numba's cache key does not
+    hold the flags).
     ``bind``: globals the copy sees instead of ``fn``'s (e.g. the threaded stages a step
     loop calls); the rest are ``fn``'s module globals as they are at the call."""
     glb = fn.__globals__ if bind is None else {**fn.__globals__, **bind}

@@ -205,8 +205,10 @@ _advance = compiled_variant(_advance_body, "_serial")
 #: issue 8578; seen here with numba 0.68), while cached parallel kernels called from an
 #: uncached one load like any other
 _advance_threaded = compiled_variant(_advance_body, "_threaded", bind=THREADED, cache=False)
-#: every kernel a simulation may compile (the CLI says when a run included compiling)
-KERNELS = (_advance, _advance_threaded, *SERIAL.values(), *THREADED.values())
+#: the cached kernels a simulation may compile, and the one it compiles in every process
+#: (the CLI says when a run included compiling)
+KERNELS = (_advance, *SERIAL.values(), *THREADED.values())
+KERNELS_UNCACHED = (_advance_threaded,)
 
 
 def _kernel_for(n: int, threads: int):
