@@ -201,13 +201,16 @@ def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_
     return s_dot, rho, nu, psi_star, speed_ref, heading_ref, shore_active, arrived, nb
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_x, path_y,
                   path_psi, land_index, resolution_m, current_en, vt_params, swarm_params):
     """One guidance step for the whole swarm (Eqs. 8-18); see ``usvswarm.guidance`` for I/O.
 
     No neighbour state is kept (``auto`` uses all pairs or the cell list); the engine calls
-    :func:`guidance_step_neighbours` with its Verlet state instead.
+    :func:`guidance_step_neighbours` with its Verlet state instead. Not inlined: an njit
+    caller links to this one cached kernel (serial) instead of compiling the whole guidance
+    into itself; a ``parallel=True`` caller that wants threaded loops inlines
+    :func:`guidance_step_neighbours`.
     """
     r = guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m, path_x,
                                  path_y, path_psi, land_index, resolution_m, current_en, vt_params,
