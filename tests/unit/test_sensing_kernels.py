@@ -339,6 +339,7 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
     kept_ws = stage.workspace(n)
     builds = nb[9][I_BUILDS]
     screened = [0, 0]
+    near = 0  # slots screened on their near candidates only (kept bounds)
     for step in range(40):
         if step == 25:
             builds += 1  # as if the list had been rebuilt: nothing kept may be used
@@ -349,20 +350,21 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
         out = []
         for j, ws in enumerate((kept_ws, stage.workspace(n))):
             s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
-            c = stage.barrier_stage_slots(meas, vel, act, ug[0], ug[1], cur, False, nb[2], nb[3],
-                                          nb[4], nb[5], nb[6], nb[9][I_NF], builds, k, bp, sw,
-                                          s, h, acted, ws)
-            screened[j] += c
+            c, c_near = stage.barrier_stage_slots(meas, vel, act, ug[0], ug[1], cur, False, nb[2],
+                                                  nb[3], nb[4], nb[5], nb[6], nb[9][I_NF], builds,
+                                                  k, bp, sw, s, h, acted, ws)
+            screened[j] += c + c_near
+            near += c_near
             out.append((s, h, acted))
-            if step in (0, 25, 30):
-                assert c == int(act.sum())  # nothing kept: every active slot screened
+            if step in (0, 25, 30) or j == 1:
+                assert c == int(act.sum()) and c_near == 0  # nothing kept: all screened in full
         assert np.array_equal(out[0][2], out[1][2])
         assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
         meas = meas + dt * vel
         vel = vel + g.normal(0, accel * dt, (n, 2))
     assert screened[1] == 40 * int(act.sum())
     assert screened[0] <= screened[1]
-    return screened
+    return screened[0], screened[1], near
 
 
 @settings(max_examples=20, deadline=None)
@@ -378,8 +380,17 @@ def test_slack_bounds_save_screens():
     """A swarm at about the paper's spacing, moving smoothly along its references, is
     screened far less often with the bounds kept: 3 of the 40 steps screen every slot (no
     bounds yet, a new list, a gap), and few slots are screened in the others."""
-    kept, every = _slack_bound_steps(200, 1, 0.05, 0.05, 0.0, 9.0, lattice=True)
+    kept, every, _ = _slack_bound_steps(200, 1, 0.05, 0.05, 0.0, 9.0, lattice=True)
     assert kept < 0.12 * every
+
+
+def test_near_screens_change_nothing():
+    """A closer lattice with more jitter, where bounds run out: most slots past their bound
+    are screened on their near candidates only, with the same references to the bit
+    (asserted step by step), and fewer are screened in full (3 steps screen every slot)."""
+    kept, every, near = _slack_bound_steps(200, 1, 0.2, 0.2, 0.0, 6.0, lattice=True)
+    full_later = kept - near - 3 * 200
+    assert near > full_later > 0
 
 
 @settings(max_examples=25, deadline=None)

@@ -36,6 +36,7 @@ import math
 
 import numba
 import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from usvswarm.params.sensing import (
     BR_COLLISION,
@@ -178,14 +179,60 @@ def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
     return np.int32(x) - np.int32(1)
 
 
+#: most candidates a slot may have for a near mask (one bit each, :func:`screen_slots_bound`)
+NEAR_MAX = 64
+
+
 @numba.njit(cache=True, error_model="numpy")
-def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base):
+def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base, t_key):
     """The screen of :func:`violated` for the vehicle in slot k of a slot-ordered candidate
     list whose candidates are all active (``nbr[lo:hi]`` slots; ``st`` (slots, 4) = measured
     x, y, v_x, v_y by slot, one cache line per candidate: the guidance's Verlet list, read
     by the filter with ideal sensing), and the least :func:`_bound_key` over them, in range
     or not: in ``KEY_SCALE`` units, how large |v - u^g| may be with none of the slot's
-    half-planes screened in (``base`` > 0)."""
+    half-planes screened in (``base`` > 0).
+
+    Also the near split at ``t_key`` (``KEY_SCALE`` units): ``mask`` has bit q - lo set for
+    the candidates whose key is <= t_key, and ``far`` is the least key of the others (the
+    clamp if none); while |v - u^g| <= far, only the near ones can be screened in
+    (:func:`screen_slots_near`). More than ``NEAR_MAX`` candidates: no split (far = -clamp).
+    Returns (count screened in, key, far, mask)."""
+    mx = st[k, 0]
+    my = st[k, 1]
+    vix = st[k, 2]
+    viy = st[k, 3]
+    c = 0
+    key = np.int32(KEY_CLAMP)
+    far = np.int32(KEY_CLAMP)
+    mask = np.uint64(0)
+    half = 0.5 * gain
+    inv_base = 1.0 / base
+    split = hi - lo <= NEAR_MAX
+    for q in range(lo, hi):
+        m = nbr[q]
+        ux = st[m, 2]
+        uy = st[m, 3]
+        rx = mx - st[m, 0]
+        ry = my - st[m, 1]
+        wx = vix - ux
+        wy = viy - uy
+        c += _maybe_broken(rx, ry, wx, wy, ux, uy, 0.0, True, vx, vy, ugx, ugy, rng2, lag, gain,
+                           base, 0.0)
+        kj = _bound_key(rx, ry, wx, wy, lag, half, base, inv_base)
+        key = min(key, kj)
+        near = kj <= t_key
+        far = min(far, np.int32(KEY_CLAMP) if near else kj)
+        # bits past NEAR_MAX are never read (split is False)
+        mask |= np.uint64(near) << np.uint64((q - lo) & (NEAR_MAX - 1))
+    if not split:
+        far = -np.int32(KEY_CLAMP)
+    return c, key, far, mask
+
+
+@numba.njit(cache=True, error_model="numpy")
+def screen_slots_near(k, vx, vy, lo, mask, nbr, st, ugx, ugy, rng2, lag, gain, base):
+    """:func:`screen_slots_bound` over the near candidates of slot k only (bit q - lo of
+    ``mask`` set: candidate ``nbr[q]``): (count screened in, least key over them)."""
     mx = st[k, 0]
     my = st[k, 1]
     vix = st[k, 2]
@@ -194,7 +241,9 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
     key = np.int32(KEY_CLAMP)
     half = 0.5 * gain
     inv_base = 1.0 / base
-    for q in range(lo, hi):
+    while mask != np.uint64(0):
+        q = lo + trailing_zeros(mask)
+        mask &= mask - np.uint64(1)
         m = nbr[q]
         ux = st[m, 2]
         uy = st[m, 3]

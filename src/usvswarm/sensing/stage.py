@@ -23,12 +23,14 @@ from usvswarm.params.guidance import SW_SPEED_MAX
 from usvswarm.params.sensing import BR_ITER, BR_RANGE, SN_DEAD_RECKONING, SN_PERIOD
 from usvswarm.sensing.aggregate import aggregate_perceived
 from usvswarm.sensing.barrier import (
+    KEY_CLAMP,
     KEY_SCALE,
     barrier_terms,
     constraints,
     project,
     screen_slots,
     screen_slots_bound,
+    screen_slots_near,
     violated,
 )
 from usvswarm.sensing.comm import RING, broadcast, perceive
@@ -47,14 +49,16 @@ def workspace(n: int, comm_state=None):
     state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
     (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds) (2,)
     int64, the references as ground velocities by vehicle and by slot (2, N), the slots to
-    screen (N,) int64)."""
+    screen (N,) int64, the far bound (N,), the near candidates' mask (N,) uint64 and the slots
+    to screen on them (N,) int64)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
             np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
             np.zeros(n), np.zeros(4), np.full(2, -2, np.int64), np.empty((2, n)),
-            np.empty((2, n)), np.empty(n, np.int64))
+            np.empty((2, n)), np.empty(n, np.int64), np.full(n, -np.inf), np.zeros(n, np.uint64),
+            np.empty(n, np.int64))
 
 
 @numba.njit(cache=True)
@@ -286,6 +290,32 @@ def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, k
 
 
 @numba.njit(cache=True, inline="always")
+def _filter_slot(k, perm, lo, hi, nbr, meas, vel, active, ugx, ugy, barrier, vmax, cur, stride,
+                 comp, speed_ref, heading_ref):
+    """The exact filter (:func:`_filter_one`) of the vehicle in slot k, which a screen
+    flagged, on its own candidates (the slots ``nbr[lo:hi]``); True if it changed the
+    references."""
+    i = perm[k]
+    vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
+    m = hi - lo
+    ids = np.empty(m, np.int64)
+    for q in range(lo, hi):
+        ids[q - lo] = perm[nbr[q]]
+    ids.sort()  # the CSR list's order: the same cyclic projection, the same numbers
+    p_pos, p_vel, p_age, p_ok, p_act = (np.empty((m, 2)), np.empty((m, 2)), np.empty(m),
+                                        np.empty(m, np.bool_), np.empty(m, np.bool_))
+    fill_direct(meas, vel, active, ids, p_pos, p_vel, p_age, p_ok, p_act)
+    return _filter_one(i, vx, vy, cx, cy, 0, m, meas, vel, ugx, ugy, ids, p_pos, p_vel, p_age,
+                       p_ok, p_act, False, barrier, vmax, np.empty((m, 4)), np.empty((m, 2)),
+                       speed_ref, heading_ref)
+
+
+#: the near band (m): a full screen marks as near the candidates whose kappa is below
+#: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
+NEAR_BAND_M = 2.0
+
+
+@numba.njit(cache=True, inline="always")
 def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid, pend, nbr, nf,
                         builds, step, barrier, swarm_params, speed_ref, heading_ref, acted, ws):
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
@@ -295,7 +325,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     (:func:`~usvswarm.sensing.barrier.screen_slots_bound`); a vehicle it flags is filtered
     exactly on its own candidates, as :func:`barrier_stage` would. ``ws``: the engine's
     work space (:func:`workspace`), whose scratch arrays it uses. Returns how many slots
-    were screened.
+    were screened in full and how many on their near candidates only.
 
     **Slack bounds** (they save screens and change no result). A screened slot whose
     candidates are all active keeps K_k = min_j kappa_kj over its candidates
@@ -304,7 +334,13 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     gain/2 (s_k + max_j s_j) (:func:`_gather_slots`), and a vehicle still within its bound
     is not screened. The bounds hold while the list is the same (``builds``: the guidance's
     count of Verlet builds) and the steps consecutive (``step``: the step index); otherwise
-    every slot is screened afresh."""
+    every slot is screened afresh.
+
+    **Near candidates.** A full screen also splits the slot's candidates at
+    |v - u^g| + gain/2 ``NEAR_BAND_M``: the near ones (a bit mask) and F_k, the least kappa
+    of the others, lowered each step as K_k. A vehicle past K_k but within F_k can only be
+    screened in by a near candidate, so only those are screened (and K_k becomes the least
+    of their kappas and F_k); past F_k, the slot is screened in full again."""
     vmax = swarm_params[SW_SPEED_MAX]
     stride = 0 if cur.shape[0] == 1 else 1
     rng2, lag, gain, base, _ = barrier_terms(barrier)
@@ -318,12 +354,19 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     kept = keep[0] == step - 1 and keep[1] == builds and base >= BOUND_BASE_MIN_M
     rv = ws[12]  # the reference as a ground velocity (rows x, y), by vehicle
     rvs = ws[13]  # ... by slot
-    todo = ws[14]  # the slots to screen
-    for i in numba.prange(n):  # vectorises (sincos; x and y in rows of their own)
-        acted[i] = False
+    todo = ws[14]  # the slots to screen in full
+    far = ws[15]  # F_k by slot (m/s)
+    near = ws[16]  # the near candidates' mask by slot
+    todo_near = ws[17]  # the slots to screen on their near candidates
+    for i in numba.prange(n):  # vectorises (sincos; x and y in rows of their own; the
+        acted[i] = False       # current in a loop of its own: a select here stops that)
         sn, cs = sincos(heading_ref[i])
-        rv[0, i] = speed_ref[i] * cs + (cur[i * stride, 0] if comp else 0.0)
-        rv[1, i] = speed_ref[i] * sn + (cur[i * stride, 1] if comp else 0.0)
+        rv[0, i] = speed_ref[i] * cs
+        rv[1, i] = speed_ref[i] * sn
+    if comp:
+        for i in numba.prange(n):
+            rv[0, i] += cur[i * stride, 0]
+            rv[1, i] += cur[i * stride, 1]
     c = _shift(meas, vel, drift)
     kept = kept and math.isfinite(c[0] + c[1] + c[2] + c[3])
     _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c)
@@ -334,41 +377,58 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         for k in range(nf):
             big = max(big, spread[k])
     fall = 0.5 * gain * (1.0 + 1e-9)
+    band = 0.5 * gain * NEAR_BAND_M
     screened = 0
-    for k in range(nf):  # the slack-bound test, in slot order; the screens come after
-        b = bound[k] - fall * (spread[k] + big) - 1e-12 if kept else -np.inf
+    screened_near = 0
+    for k in range(nf):  # the slack-bound tests, in slot order; the screens come after
+        drop = fall * (spread[k] + big) + 1e-12
+        b = bound[k] - drop if kept else -np.inf
+        f = far[k] - drop if kept else -np.inf
         ex = rvs[0, k] - ugx
         ey = rvs[1, k] - ugy
-        within = acts[k] and b > 0.0 and ex * ex + ey * ey <= b * b
-        bound[k] = b if within else -np.inf  # within: the screen would find nothing
-        if acts[k] and not within:
+        e2 = ex * ex + ey * ey
+        within = acts[k] and b > 0.0 and e2 <= b * b  # the screen would find nothing
+        only_near = acts[k] and not within and f > 0.0 and e2 <= f * f
+        bound[k] = b if within else -np.inf
+        far[k] = f if within or only_near else -np.inf
+        if only_near:
+            todo_near[screened_near] = k
+            screened_near += 1
+        elif acts[k] and not within:
             todo[screened] = k
             screened += 1
     for w in numba.prange(screened):
         k = todo[w]
         rvx = rvs[0, k]
         rvy = rvs[1, k]
-        i = perm[k]
         lo = ptr[k]
         hi = pend[k]
-        if pmid[k] == hi:  # every candidate active: screen and keep a bound
-            c, key = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain,
-                                        base)
+        if pmid[k] == hi:  # every candidate active: screen and keep the bounds
+            ex = rvx - ugx
+            ey = rvy - ugy
+            t_key = (math.sqrt(ex * ex + ey * ey) + band) * KEY_SCALE
+            t_key = t_key if t_key < KEY_CLAMP else KEY_CLAMP  # NaN too: all near (any split
+            # is valid: F_k is the least kappa of the candidates left out)
+            c, key, fk, mask = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy, rng2,
+                                                  lag, gain, base, np.int32(t_key))
             bound[k] = key / KEY_SCALE  # used only when kept (base >= BOUND_BASE_MIN_M)
+            far[k] = fk / KEY_SCALE
+            near[k] = mask
         else:
             c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, base)
-        if c == 0:
-            continue
-        vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
-        m = hi - lo
-        ids = np.empty(m, np.int64)
-        for q in range(lo, hi):
-            ids[q - lo] = perm[nbr[q]]
-        ids.sort()  # the CSR list's order: the same cyclic projection, the same numbers
-        p_pos, p_vel, p_age, p_ok, p_act = (np.empty((m, 2)), np.empty((m, 2)), np.empty(m),
-                                            np.empty(m, np.bool_), np.empty(m, np.bool_))
-        fill_direct(meas, vel, active, ids, p_pos, p_vel, p_age, p_ok, p_act)
-        acted[i] = _filter_one(i, vx, vy, cx, cy, 0, m, meas, vel, ugx, ugy, ids, p_pos, p_vel,
-                               p_age, p_ok, p_act, False, barrier, vmax, np.empty((m, 4)),
-                               np.empty((m, 2)), speed_ref, heading_ref)
-    return screened
+            far[k] = -np.inf
+        if c > 0:
+            acted[perm[k]] = _filter_slot(k, perm, lo, hi, nbr, meas, vel, active, ugx, ugy,
+                                          barrier, vmax, cur, stride, comp, speed_ref,
+                                          heading_ref)
+    for w in numba.prange(screened_near):
+        k = todo_near[w]
+        lo = ptr[k]
+        c, key = screen_slots_near(k, rvs[0, k], rvs[1, k], lo, near[k], nbr, st, ugx, ugy, rng2,
+                                   lag, gain, base)
+        bound[k] = min(key / KEY_SCALE, far[k])
+        if c > 0:
+            acted[perm[k]] = _filter_slot(k, perm, lo, pend[k], nbr, meas, vel, active, ugx, ugy,
+                                          barrier, vmax, cur, stride, comp, speed_ref,
+                                          heading_ref)
+    return screened, screened_near
