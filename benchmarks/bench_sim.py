@@ -12,7 +12,8 @@ process CPU time (``time.process_time``: a machine shared with other jobs inflat
 wall clock, much less the CPU time of this process); threaded times are wall-clock. Last,
 the cost of the safety mechanism (issue 10 item 6): the whole step with the barrier filter
 and reference shaping (the scenario default) against the paper's law without shaping,
-measured in the same run, interleaved (target: at most +25 % at N = 16384).
+measured in the same run, in interleaved pairs whose median ratio is the figure (target: at
+most +25 % at N = 16384).
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
@@ -129,19 +130,21 @@ def main(argv=None):
                       f"{veh:>9.2f}", flush=True)
     print()
     print("safety mechanism (barrier filter + reference shaping, ideal sensing) vs the paper's "
-          "law without shaping, whole step in ms (1 thread: CPU; threaded: wall), interleaved; "
-          "target: ratio <= 1.25")
-    print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7}")
+          f"law without shaping, whole step in ms (1 thread: CPU; threaded: wall); {MECH_REPEATS} "
+          "paired repeats, medians; ratio = median of the per-repeat ratios (quartiles beside "
+          "it: how steady the machine was); target: ratio <= 1.25")
+    print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7} "
+          f"{'quartiles':>13}")
     for n in [int(s) for s in args.step_sizes.split(",") if s]:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
         sw = SwarmParams(visibility_m=18.0)
         for model in ("kinematic", "otter"):
             for th in (1, 0):
                 clock = time.process_time if th == 1 else time.perf_counter
-                paper, barrier = mechanism_ms(path, pos, psi, model, sw, th, clock)
+                paper, barrier, ratio, q1, q3 = mechanism_ms(path, pos, psi, model, sw, th, clock)
                 label = "1" if th == 1 else str(default_threads)
                 print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {barrier:>8.2f} "
-                      f"{barrier / paper:>6.2f}x", flush=True)
+                      f"{ratio:>6.2f}x {q1:>6.2f}-{q3:.2f}", flush=True)
 
 
 def vehicles_ms(pos, psi, model, steps=20) -> float:
@@ -167,6 +170,8 @@ def vehicles_ms(pos, psi, model, steps=20) -> float:
 
 STEPS_A, STEPS_B = 20, 120
 REPEATS = 5
+#: paired repeats of :func:`mechanism_ms` (odd: the median is one of them)
+MECH_REPEATS = 9
 
 
 def _runner(path, pos, psi, model, sw, threads, clock, mechanism: bool = False):
@@ -185,15 +190,22 @@ def _runner(path, pos, psi, model, sw, threads, clock, mechanism: bool = False):
     return run
 
 
-def mechanism_ms(path, pos, psi, model, sw, threads, clock, repeats=REPEATS):
-    """(paper, barrier + shaping) whole-step ms as :func:`step_ms`, measured in alternation
-    so that the machine's load affects both alike."""
+def mechanism_ms(path, pos, psi, model, sw, threads, clock, repeats=MECH_REPEATS):
+    """(paper ms, barrier + shaping ms, ratio, ratio's lower and upper quartile): whole-step
+    times as :func:`step_ms`, but paired. Each repeat runs both laws' STEPS_A and STEPS_B
+    runs interleaved (paper A, barrier A, paper B, barrier B), so that the two step times of
+    a repeat were measured within about two seconds of each other and a machine whose speed
+    drifts (other jobs, shared caches) slows both alike; the ratio is the median over the
+    repeats of their per-repeat ratios, the times the medians of each."""
     runs = [_runner(path, pos, psi, model, sw, threads, clock, m) for m in (False, True)]
-    best = [math.inf, math.inf]
-    for _ in range(repeats):
-        for j, run in enumerate(runs):
-            best[j] = min(best[j], (run(STEPS_B) - run(STEPS_A)) / (STEPS_B - STEPS_A))
-    return best[0] * 1e3, best[1] * 1e3
+    ms = np.empty((repeats, 2))
+    for r in range(repeats):
+        a = [run(STEPS_A) for run in runs]
+        b = [run(STEPS_B) for run in runs]
+        ms[r] = [(b[j] - a[j]) / (STEPS_B - STEPS_A) * 1e3 for j in range(2)]
+    ratio = ms[:, 1] / ms[:, 0]
+    q1, med, q3 = np.percentile(ratio, [25, 50, 75])
+    return float(np.median(ms[:, 0])), float(np.median(ms[:, 1])), float(med), float(q1), float(q3)
 
 
 def step_ms(path, pos, psi, model, sw, threads, clock=time.perf_counter, repeats=REPEATS) -> float:
