@@ -10,10 +10,10 @@ rebuilt every step, measured in the same run; ``vehicles`` is the vehicle kernel
 (``vehicle_step``, same swarm), the floor under the whole step. One-thread times are the
 process CPU time (``time.process_time``: a machine shared with other jobs inflates the
 wall clock, much less the CPU time of this process); threaded times are wall-clock. Last,
-the cost of the safety mechanism (issue 10 item 6): the whole step with the barrier filter
-and reference shaping (the scenario default) against the paper's law without shaping,
-measured in the same run, in interleaved pairs whose median ratio is the figure (target: at
-most +25 % at N = 16384).
+the cost of the safety mechanism (issue 10 item 6): the whole step with the barrier filter,
+alone and with reference shaping (the scenario default), against the paper's law with raw
+references, measured in the same run, in interleaved repeats whose median ratio is the
+figure (target: at most +25 % at N = 16384).
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
@@ -129,22 +129,24 @@ def main(argv=None):
                 print(f"{n:>6} {model:>10} {name:>10} {cpu:>10.2f} {wall:>10.2f} {par:>10.2f} "
                       f"{veh:>9.2f}", flush=True)
     print()
-    print("safety mechanism (barrier filter + reference shaping, ideal sensing) vs the paper's "
-          f"law without shaping, whole step in ms (1 thread: CPU; threaded: wall); {MECH_REPEATS} "
-          "paired repeats, medians; ratio = median of the per-repeat ratios (quartiles beside "
-          "it: how steady the machine was); target: ratio <= 1.25")
+    print("safety mechanism vs the paper's law (raw references), whole step in ms (1 thread: "
+          "CPU; threaded: wall): the barrier filter alone (item 2), and with reference shaping "
+          f"(item 3; the scenario default); ideal sensing; {MECH_REPEATS} paired repeats, "
+          "medians; ratio = median of the per-repeat ratios, its quartiles beside it (how "
+          "steady the machine was); target: ratio <= 1.25")
     print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7} "
-          f"{'quartiles':>13}")
+          f"{'quartiles':>11} {'+shaping':>9} {'ratio':>7} {'quartiles':>11}")
     for n in [int(s) for s in args.step_sizes.split(",") if s]:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
         sw = SwarmParams(visibility_m=18.0)
         for model in ("kinematic", "otter"):
             for th in (1, 0):
                 clock = time.process_time if th == 1 else time.perf_counter
-                paper, barrier, ratio, q1, q3 = mechanism_ms(path, pos, psi, model, sw, th, clock)
+                (paper,), bar, shaped = mechanism_ms(path, pos, psi, model, sw, th, clock)
                 label = "1" if th == 1 else str(default_threads)
-                print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {barrier:>8.2f} "
-                      f"{ratio:>6.2f}x {q1:>6.2f}-{q3:.2f}", flush=True)
+                cols = " ".join(f"{m:>8.2f} {r:>6.2f}x {q1:>5.2f}-{q3:<5.2f}"
+                                for m, r, q1, q3 in (bar, shaped))
+                print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {cols}", flush=True)
 
 
 def vehicles_ms(pos, psi, model, steps=20) -> float:
@@ -174,10 +176,20 @@ REPEATS = 5
 MECH_REPEATS = 9
 
 
-def _runner(path, pos, psi, model, sw, threads, clock, mechanism: bool = False):
-    """run(steps) -> ``clock`` seconds of a simulation of that many steps; ``mechanism``: with
-    the barrier filter and reference shaping (else the paper's law, raw references)."""
-    extra = {"barrier": BarrierParams(), "reference": ReferenceParams()} if mechanism else {}
+#: the laws :func:`mechanism_ms` compares: (barrier filter, reference shaping)
+LAWS = ((False, False), (True, False), (True, True))
+
+
+def _runner(path, pos, psi, model, sw, threads, clock, barrier: bool = False,
+            shaping: bool = False):
+    """run(steps) -> ``clock`` seconds of a simulation of that many steps; ``barrier``: with
+    the barrier filter (else the paper's law), ``shaping``: with reference shaping (else the
+    raw references)."""
+    extra = {}
+    if barrier:
+        extra["barrier"] = BarrierParams()
+    if shaping:
+        extra["reference"] = ReferenceParams()
 
     def run(steps):
         t0 = clock()
@@ -191,28 +203,31 @@ def _runner(path, pos, psi, model, sw, threads, clock, mechanism: bool = False):
 
 
 def mechanism_ms(path, pos, psi, model, sw, threads, clock, repeats=MECH_REPEATS):
-    """(paper ms, barrier + shaping ms, ratio, ratio's lower and upper quartile): whole-step
-    times as :func:`step_ms`, but paired. Each repeat runs both laws' STEPS_A and STEPS_B
-    runs interleaved (paper A, barrier A, paper B, barrier B), so that the two step times of
-    a repeat were measured within about two seconds of each other and a machine whose speed
-    drifts (other jobs, shared caches) slows both alike; the ratio is the median over the
-    repeats of their per-repeat ratios, the times the medians of each."""
-    runs = [_runner(path, pos, psi, model, sw, threads, clock, m) for m in (False, True)]
-    ms = np.empty((repeats, 2))
+    """Whole-step ms of the :data:`LAWS` (paper; barrier; barrier + shaping), as
+    :func:`step_ms` but paired, and for each mechanism its ratio to the paper's law and
+    the ratio's quartiles: [(paper ms,), (ms, ratio, q1, q3), (ms, ratio, q1, q3)]. Each
+    repeat runs every law's STEPS_A runs, then their STEPS_B runs, interleaved, so that a
+    repeat's step times were measured within a few seconds of each other and a machine
+    whose speed drifts (other jobs, shared caches) slows them alike; a ratio is the median
+    over the repeats of the per-repeat ratios, a time the median of its repeats."""
+    runs = [_runner(path, pos, psi, model, sw, threads, clock, *law) for law in LAWS]
+    ms = np.empty((repeats, len(runs)))
     for r in range(repeats):
         a = [run(STEPS_A) for run in runs]
         b = [run(STEPS_B) for run in runs]
-        ms[r] = [(b[j] - a[j]) / (STEPS_B - STEPS_A) * 1e3 for j in range(2)]
-    ratio = ms[:, 1] / ms[:, 0]
-    q1, med, q3 = np.percentile(ratio, [25, 50, 75])
-    return float(np.median(ms[:, 0])), float(np.median(ms[:, 1])), float(med), float(q1), float(q3)
+        ms[r] = [(b[j] - a[j]) / (STEPS_B - STEPS_A) * 1e3 for j in range(len(runs))]
+    out = [(float(np.median(ms[:, 0])),)]
+    for j in range(1, len(runs)):
+        q1, med, q3 = np.percentile(ms[:, j] / ms[:, 0], [25, 50, 75])
+        out.append((float(np.median(ms[:, j])), float(med), float(q1), float(q3)))
+    return out
 
 
 def step_ms(path, pos, psi, model, sw, threads, clock=time.perf_counter, repeats=REPEATS) -> float:
     """Time of one simulation step (ms) on ``clock``, recording every 0.5 s as a scenario does:
     best over ``repeats`` of the difference between runs of STEPS_B and STEPS_A steps, which
     cancels the per-run set-up."""
-    run = _runner(path, pos, psi, model, sw, threads, clock)
+    run = _runner(path, pos, psi, model, sw, threads, clock)  # the paper's law
     best = math.inf
     for _ in range(repeats):
         best = min(best, (run(STEPS_B) - run(STEPS_A)) / (STEPS_B - STEPS_A))
