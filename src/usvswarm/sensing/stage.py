@@ -387,16 +387,15 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         ex = rvs[0, k] - ugx
         ey = rvs[1, k] - ugy
         e2 = ex * ex + ey * ey
-        within = acts[k] and b > 0.0 and e2 <= b * b  # the screen would find nothing
-        only_near = acts[k] and not within and f > 0.0 and e2 <= f * f
+        a = acts[k]
+        within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
+        only_near = a & (not within) & (f > 0.0) & (e2 <= f * f)
         bound[k] = b if within else -np.inf
-        far[k] = f if within or only_near else -np.inf
-        if only_near:
-            todo_near[screened_near] = k
-            screened_near += 1
-        elif acts[k] and not within:
-            todo[screened] = k
-            screened += 1
+        far[k] = f if within | only_near else -np.inf
+        todo_near[screened_near] = k  # branch-free lists: written always, kept if counted
+        screened_near += only_near
+        todo[screened] = k
+        screened += a & (not within) & (not only_near)
     for w in numba.prange(screened):
         k = todo[w]
         rvx = rvs[0, k]
