@@ -182,6 +182,22 @@ def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
     return np.int32(x) - np.int32(1)
 
 
+@numba.njit(cache=True, inline="always")
+def _slot_pair(mx, my, vix, viy, m, st, vx, vy, ugx, ugy, rng2, lag, gain, base, half, inv_base):
+    """(screened in, kappa key) of the pair of a vehicle (measured mx, my, vix, viy) with the
+    active candidate in slot m of ``st``, for the slot screens: :func:`_maybe_broken` and
+    :func:`_bound_key`."""
+    ux = st[m, 2]
+    uy = st[m, 3]
+    rx = mx - st[m, 0]
+    ry = my - st[m, 1]
+    wx = vix - ux
+    wy = viy - uy
+    broken = _maybe_broken(rx, ry, wx, wy, ux, uy, 0.0, True, vx, vy, ugx, ugy, rng2, lag, gain,
+                           base, 0.0)
+    return broken, _bound_key(rx, ry, wx, wy, lag, half, base, inv_base)
+
+
 #: most candidates a slot may have for a near mask (one bit each, :func:`screen_slots_bound`)
 NEAR_MAX = 64
 
@@ -212,16 +228,9 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
     inv_base = 1.0 / base
     split = hi - lo <= NEAR_MAX
     for q in range(lo, hi):
-        m = nbr[q]
-        ux = st[m, 2]
-        uy = st[m, 3]
-        rx = mx - st[m, 0]
-        ry = my - st[m, 1]
-        wx = vix - ux
-        wy = viy - uy
-        c += _maybe_broken(rx, ry, wx, wy, ux, uy, 0.0, True, vx, vy, ugx, ugy, rng2, lag, gain,
-                           base, 0.0)
-        kj = _bound_key(rx, ry, wx, wy, lag, half, base, inv_base)
+        broken, kj = _slot_pair(mx, my, vix, viy, nbr[q], st, vx, vy, ugx, ugy, rng2, lag, gain,
+                                base, half, inv_base)
+        c += broken
         key = min(key, kj)
         near = kj <= t_key
         far = min(far, np.int32(KEY_CLAMP) if near else kj)
@@ -247,16 +256,10 @@ def screen_slots_near(k, vx, vy, lo, mask, nbr, st, ugx, ugy, rng2, lag, gain, b
     while mask != np.uint64(0):
         q = lo + trailing_zeros(mask)
         mask &= mask - np.uint64(1)
-        m = nbr[q]
-        ux = st[m, 2]
-        uy = st[m, 3]
-        rx = mx - st[m, 0]
-        ry = my - st[m, 1]
-        wx = vix - ux
-        wy = viy - uy
-        c += _maybe_broken(rx, ry, wx, wy, ux, uy, 0.0, True, vx, vy, ugx, ugy, rng2, lag, gain,
-                           base, 0.0)
-        key = min(key, _bound_key(rx, ry, wx, wy, lag, half, base, inv_base))
+        broken, kj = _slot_pair(mx, my, vix, viy, nbr[q], st, vx, vy, ugx, ugy, rng2, lag, gain,
+                                base, half, inv_base)
+        c += broken
+        key = min(key, kj)
     return c, key
 
 
