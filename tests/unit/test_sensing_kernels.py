@@ -313,11 +313,19 @@ def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
             assert slack.min() < 1e-6
 
 
-def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
-    """(screens with the slack bounds kept, screens without) over 40 steps of the filter on
-    one Verlet list; asserts that both give the same references, to the bit, and that a
-    skipped step index or a new list build makes it screen every active slot again."""
-    from usvswarm.guidance.verlet import I_BUILDS, I_NF, neighbour_state, verlet_build
+def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, predict_s=0.0):
+    """Screens of the filter over 40 steps on the guidance's Verlet list (rebuilt as the
+    engine does, on the positions predicted ``predict_s`` ahead, and once more at step 25),
+    with the slack bounds kept and without: asserts that both give the same references, to
+    the bit, and that a skipped step index makes it screen every active slot again.
+    Returns (screens kept, screens without, near-only screens, screens at step 25)."""
+    from usvswarm.guidance.verlet import (
+        I_BUILDS,
+        I_NF,
+        neighbour_state,
+        verlet_build,
+        verlet_is_valid,
+    )
     from usvswarm.params.guidance import SwarmParams
 
     g = np.random.default_rng(seed)
@@ -333,17 +341,20 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
     act = g.uniform(size=n) >= lost
     sw = SwarmParams(visibility_m=20.0).as_array()
     bp = BarrierParams().as_array(0.0)
-    nb = verlet_build(meas, act, sw, neighbour_state(n, 16))
+    nb = neighbour_state(n, 16)
     ug = np.array([0.8, 0.1])
     cur = np.array([[0.0, 0.0]])
     kept_ws = stage.workspace(n)
-    builds = nb[9][I_BUILDS]
     screened = [0, 0]
     near = 0  # slots screened on their near candidates only (kept bounds)
+    at_build = 0
     for step in range(40):
-        if step == 25:
-            builds += 1  # as if the list had been rebuilt: nothing kept may be used
-        k = step + 3 if step >= 30 else step  # a gap in the steps: likewise
+        gpos = meas + predict_s * vel
+        if step == 25 or not verlet_is_valid(gpos, act, sw, nb):
+            nb = verlet_build(gpos, act, sw, nb)
+        cover = stage.slots_reach(vel, 20.0, predict_s)
+        assert stage.slots_cover(cover, bp)
+        k = step + 3 if step >= 30 else step  # a gap in the steps: nothing kept may be used
         v = ug + g.normal(0, jitter, (n, 2))
         sref = np.hypot(v[:, 0], v[:, 1])
         href = np.arctan2(v[:, 1], v[:, 0])
@@ -351,12 +362,15 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
         for j, ws in enumerate((kept_ws, stage.workspace(n))):
             s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
             c, c_near = stage.barrier_stage_slots(meas, vel, act, ug[0], ug[1], cur, False, nb[2],
-                                                  nb[3], nb[4], nb[5], nb[6], nb[9][I_NF], builds,
-                                                  k, bp, sw, s, h, acted, ws)
+                                                  nb[3], nb[4], nb[5], nb[6], nb[9][I_NF],
+                                                  nb[9][I_BUILDS], k, cover, bp, sw, s, h, acted,
+                                                  ws)
             screened[j] += c + c_near
-            near += c_near
+            if j == 0:
+                near += c_near
+                at_build += (c + c_near) * (step == 25)
             out.append((s, h, acted))
-            if step in (0, 25, 30) or j == 1:
+            if step in (0, 30) or j == 1:
                 assert c == int(act.sum()) and c_near == 0  # nothing kept: all screened in full
         assert np.array_equal(out[0][2], out[1][2])
         assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
@@ -364,33 +378,51 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False):
         vel = vel + g.normal(0, accel * dt, (n, 2))
     assert screened[1] == 40 * int(act.sum())
     assert screened[0] <= screened[1]
-    return screened[0], screened[1], near
+    return screened[0], screened[1], near, at_build
 
 
 @settings(max_examples=20, deadline=None)
 @given(st.integers(2, 150), st.integers(0, 2**31), st.floats(0.05, 0.5), st.floats(0.0, 0.3),
-       st.sampled_from([0.0, 0.05]), st.floats(3.0, 12.0))
-def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing):
-    """The filter with slack bounds kept across steps changes the references exactly as one
-    that screens every vehicle every step (close pairs, lost vehicles, accelerations)."""
-    _slack_bound_steps(n, seed, accel, jitter, lost, spacing)
+       st.sampled_from([0.0, 0.05]), st.floats(3.0, 12.0), st.sampled_from([0.0, 1.5]))
+def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing, predict):
+    """The filter with slack bounds kept across steps and carried over new Verlet lists
+    changes the references exactly as one that screens every vehicle every step (close
+    pairs, lost vehicles, accelerations, lists on predicted positions)."""
+    _slack_bound_steps(n, seed, accel, jitter, lost, spacing, predict_s=predict)
 
 
 def test_slack_bounds_save_screens():
     """A swarm at about the paper's spacing, moving smoothly along its references, is
-    screened far less often with the bounds kept: 3 of the 40 steps screen every slot (no
-    bounds yet, a new list, a gap), and few slots are screened in the others."""
-    kept, every, _ = _slack_bound_steps(200, 1, 0.05, 0.05, 0.0, 9.0, lattice=True)
-    assert kept < 0.12 * every
+    screened far less often with the bounds kept: 2 of the 40 steps screen every slot (no
+    bounds yet, a gap), and few slots are screened in the others, a new list's step too."""
+    kept, every, _, at_build = _slack_bound_steps(200, 1, 0.05, 0.05, 0.0, 9.0, lattice=True)
+    assert kept < 0.08 * every
+    assert at_build < 0.1 * 200
 
 
 def test_near_screens_change_nothing():
     """A closer lattice with more jitter, where bounds run out: most slots past their bound
     are screened on their near candidates only, with the same references to the bit
-    (asserted step by step), and fewer are screened in full (3 steps screen every slot)."""
-    kept, every, near = _slack_bound_steps(200, 1, 0.2, 0.2, 0.0, 6.0, lattice=True)
-    full_later = kept - near - 3 * 200
+    (asserted step by step), and fewer are screened in full (2 steps screen every slot)."""
+    kept, every, near, _ = _slack_bound_steps(200, 1, 0.2, 0.2, 0.0, 6.0, lattice=True)
+    full_later = kept - near - 2 * 200
     assert near > full_later > 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, 40.0), st.floats(0.0, 3.0), st.floats(0.0, 4.0), st.floats(0.05, 3.0),
+       st.floats(0.01, 6.0), st.floats(1.0, 3.0), st.floats(-math.pi, math.pi),
+       st.floats(0.0, 1.0), st.floats(-math.pi, math.pi))
+def test_new_pair_bound_is_below_every_kappa(reach, w, lag, gain, base, stretch, a, frac, b):
+    """K_new (the slack bound a pair new to a Verlet list gets) is below the kappa of every
+    pair at least reach apart with a relative velocity of at most 2 W."""
+    k_new = stage.new_pair_bound(reach, w, lag, gain, base)
+    d = reach * stretch
+    rx, ry = d * math.cos(a), d * math.sin(a)
+    wx, wy = 2 * w * frac * math.cos(b), 2 * w * frac * math.sin(b)
+    key = barrier._bound_key(rx, ry, wx, wy, lag, 0.5 * gain, base, 1.0 / base)
+    if k_new * barrier.KEY_SCALE < barrier.KEY_CLAMP - 2:
+        assert key + 1 >= math.floor(k_new * barrier.KEY_SCALE)
 
 
 @settings(max_examples=25, deadline=None)
@@ -410,7 +442,7 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     bp = BarrierParams(range_m=12.0).as_array(0.0)
     gpos = meas + predict * vel
     nb = verlet_build(gpos, act, sw, neighbour_state(n, 16))
-    if not stage.slots_cover(vel, act, 20.0, predict, bp):
+    if not stage.slots_cover(stage.slots_reach(vel, 20.0, predict), bp):
         return
     sref = g.uniform(0.2, 1.5, n)
     href = g.uniform(-math.pi, math.pi, n)
@@ -420,8 +452,9 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
         s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
         if slots:
             stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[4],
-                                      nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0, bp,
-                                      sw, s, h, acted, stage.workspace(n))
+                                      nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0,
+                                      stage.slots_reach(vel, 20.0, predict), bp, sw, s, h,
+                                      acted, stage.workspace(n))
         else:
             off, idx = neighbours.csr_within(meas, 15.0)
             k = idx.size

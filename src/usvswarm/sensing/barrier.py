@@ -27,7 +27,8 @@ With ideal sensing the screen runs over the guidance's Verlet list
 (:func:`usvswarm.sensing.stage.barrier_stage_slots`), and a screened vehicle keeps a slack
 bound, the least kappa_ij = gain/2 (d - margin - lag |w|) over its candidates: while its
 |v - u^g| stays below that bound, lowered each step by the most relative motion can have
-taken from it, no half-plane can break and the screen is skipped (no result changes).
+taken from it, no half-plane can break and the screen is skipped (no result changes);
+a new Verlet list keeps the bounds by vehicle (pairs new to a list were far apart).
 A full screen also marks the candidates whose kappa is within a band of |v - u^g| as near
 and keeps the least kappa of the others (the far bound): past its slack bound but within
 the far bound, a vehicle is screened on its near candidates only.

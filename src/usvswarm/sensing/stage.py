@@ -25,6 +25,7 @@ from usvswarm.sensing.aggregate import aggregate_perceived
 from usvswarm.sensing.barrier import (
     KEY_CLAMP,
     KEY_SCALE,
+    SCREEN_TOL,
     barrier_terms,
     constraints,
     project,
@@ -47,18 +48,19 @@ def workspace(n: int, comm_state=None):
     """Engine-owned arrays: (ref_pos (N,2), built (1,) bool, ring, count, next_send,
     barrier_acted (N,) bool: the filter changed the reference since the last record, and the
     state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
-    (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds) (2,)
-    int64, the references as ground velocities by vehicle and by slot (2, N), the slots to
-    screen (N,) int64, the far bound (N,), the near candidates' mask (N,) uint64 and the slots
-    to screen on them (N,) int64)."""
+    (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds,
+    slots) (3,) int64, the references as ground velocities by vehicle and by slot (2, N), the slots to
+    screen (N,) int64, the far bound (N,), the near candidates' mask (N,) uint64, the slots
+    to screen on them (N,) int64, the slot order of the bounds (N,) int64, the slot state
+    before a new list (N, 4) and the last step's :func:`slots_reach` (2,))."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
             np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
-            np.zeros(n), np.zeros(4), np.full(2, -2, np.int64), np.empty((2, n)),
+            np.zeros(n), np.zeros(4), np.full(3, -2, np.int64), np.empty((2, n)),
             np.empty((2, n)), np.empty(n, np.int64), np.full(n, -np.inf), np.zeros(n, np.uint64),
-            np.empty(n, np.int64))
+            np.empty(n, np.int64), np.zeros(n, np.int64), np.empty((n, 4)), np.zeros(2))
 
 
 @numba.njit(cache=True)
@@ -201,12 +203,12 @@ def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos,
 
 
 @numba.njit(cache=True, inline="always")
-def slots_cover(vel, active, visibility_m, predict_s, barrier):
-    """True if a Verlet list of the guidance, valid on the positions predicted ``predict_s``
-    ahead (p + predict_s v) for ``visibility_m``, lists every pair the filter must see (ideal
-    sensing: measured distance <= range). A pair left out is farther than R on the predicted
-    positions, so at least R - predict_s |v_i - v_j| >= R - 2 predict_s W apart on the
-    measured ones, W = max_i |v_i - mean v|."""
+def slots_reach(vel, visibility_m, predict_s):
+    """(reach, W): a pair that a Verlet list of the guidance, valid on the positions
+    predicted ``predict_s`` ahead (p + predict_s v) for ``visibility_m``, leaves out is farther
+    than R on the predicted positions, so at least R - predict_s |v_i - v_j| >= reach =
+    R - 2 predict_s W apart on the measured ones (less 1e-6 for rounding), with
+    W = max_i |v_i - mean v| (|v_i - v_j| <= 2 W for every pair)."""
     n = vel.shape[0]
     mx = 0.0
     my = 0.0
@@ -220,8 +222,16 @@ def slots_cover(vel, active, visibility_m, predict_s, barrier):
         dx = vel[i, 0] - mx
         dy = vel[i, 1] - my
         w2 = max(w2, dx * dx + dy * dy)
-    reach = visibility_m - 2.0 * predict_s * math.sqrt(w2) - 1e-6
-    return reach >= barrier[BR_RANGE]
+    w = math.sqrt(w2)
+    return visibility_m - 2.0 * predict_s * w - 1e-6, w
+
+
+@numba.njit(cache=True, inline="always")
+def slots_cover(cover, barrier):
+    """True if a Verlet list of the guidance whose left-out pairs are at least reach apart
+    (``cover`` = :func:`slots_reach`) lists every pair the filter must see (ideal sensing:
+    measured distance <= range)."""
+    return cover[0] >= barrier[BR_RANGE]
 
 
 #: the slack bounds are kept only for a margin base >= this (m) (their tolerance has 1/base)
@@ -257,17 +267,33 @@ def _shift(meas, vel, drift):
 
 
 @numba.njit(cache=True, inline="always")
+def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
+    """s = |dq - c_q| + lag |dv - c_v| of a vehicle from (x0, y0, u0, v0) to (x, y, u, v)
+    (:func:`_gather_slots`)."""
+    cx, cy, cu, cv = c
+    dx = x - x0 - cx
+    dy = y - y0 - cy
+    du = u - u0 - cu
+    dv = v - v0 - cv
+    qx = dx + lag * du
+    qy = dy + lag * dv
+    return math.sqrt(qx * qx + qy * qy) + lag * math.sqrt(du * du + dv * dv)
+
+
+@numba.njit(cache=True, inline="always")
 def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c):
     """Measured x, y, v_x, v_y, activity and the reference as a ground velocity (``rv``,
     by vehicle) by slot into ``st``, ``acts`` and ``rvs``.
 
     When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
-    spread s_k = |dx_k - c| + 2 lag |dv_k - c_v| goes into ``spread``: a pair's kappa
-    (:func:`~usvswarm.sensing.barrier._bound_key`) falls by at most gain/2 (|dr| + 2 lag |dw|)
-    in the step, and |dr_kj| = |(dx_k - c) - (dx_j - c)| <= s_k + s_j for any c (a common
-    shift changes no distance; likewise dw). c, c_v: the swarm's mean changes
-    (:func:`_shift`). No reduction in the loop, so it vectorises."""
-    cx, cy, cu, cv = c
+    spread s_k = |dq_k - c_q| + lag |dv_k - c_v| goes into ``spread``, with q = x + lag v the
+    lag-predicted position: a pair's kappa (:func:`~usvswarm.sensing.barrier._bound_key`)
+    is gain/2 (|q_k - q_j| - base - lag |v_k - v_j|) less a tolerance that only grows with
+    the distance, so it falls by at most gain/2 (|dq_k - dq_j| + lag |dv_k - dv_j|) in the
+    step, with |dq_k - dq_j| <= |dq_k - c_q| + |dq_j - c_q| for any c_q (a common shift
+    changes no distance; likewise dv): at most gain/2 (s_k + s_j). c, c_v: the swarm's
+    mean changes (:func:`_shift`), c_q = c + lag c_v. No reduction in the loop, so it
+    vectorises."""
     for k in numba.prange(nf):
         i = perm[k]
         x = meas[i, 0]
@@ -275,11 +301,7 @@ def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, k
         u = vel[i, 0]
         v = vel[i, 1]
         if kept:
-            dx = x - st[k, 0] - cx
-            dy = y - st[k, 1] - cy
-            du = u - st[k, 2] - cu
-            dv = v - st[k, 3] - cv
-            spread[k] = math.sqrt(dx * dx + dy * dy) + 2.0 * lag * math.sqrt(du * du + dv * dv)
+            spread[k] = _spread(x, y, u, v, st[k, 0], st[k, 1], st[k, 2], st[k, 3], c, lag)
         st[k, 0] = x
         st[k, 1] = y
         st[k, 2] = u
@@ -310,6 +332,61 @@ def _filter_slot(k, perm, lo, hi, nbr, meas, vel, active, ugx, ugy, barrier, vma
                        speed_ref, heading_ref)
 
 
+@numba.njit(cache=True)
+def new_pair_bound(reach_m, w_mps, lag, gain, base):
+    """A lower bound of kappa (:func:`~usvswarm.sensing.barrier._bound_key`, m/s) of any pair
+    at least ``reach_m`` apart whose relative velocity is at most 2 ``w_mps``: d = |r + lag w|
+    >= reach - 2 lag W, and kappa = gain/2 (d - base - lag |w|) - 2 SCREEN_TOL (d + 1/base)
+    grows with d (less a rounding margin)."""
+    d = reach_m - 2.0 * lag * w_mps
+    k = 0.5 * gain * (d - base - 2.0 * lag * w_mps) - 2.0 * SCREEN_TOL * (d + 1.0 / base)
+    return k - 1e-9 * (abs(k) + 1.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _carry_bounds(meas, vel, perm, nf, ws, lag, gain, base, c):
+    """Carry the slack bounds over a new Verlet list (one built since the last step, whose
+    list left out no pair nearer than its reach, :func:`slots_reach`): slot k of the new
+    list (vehicle i) takes K = min(K of i's old slot, K_new), K_new (:func:`new_pair_bound`)
+    for the pairs new to i's list, which were at least reach apart at the last step. The
+    spreads against each vehicle's old slot go into ``spread`` (the step's kappa falls, as
+    for a kept list); the far bounds are dropped (the near masks are by list position).
+    False (nothing carried) when a vehicle has no old slot or K_new is not positive."""
+    st = ws[6]
+    bound = ws[8]
+    spread = ws[9]
+    inv = ws[14]  # scratch: old slot by vehicle (the slots to screen are written later)
+    far = ws[15]  # scratch: the old bounds, by old slot
+    nf_old = ws[11][2]
+    perm_old = ws[18]
+    st_old = ws[19]
+    k_new = new_pair_bound(ws[20][0], ws[20][1], lag, gain, base)
+    if not (k_new > 0.0 and 0 <= nf_old <= perm_old.shape[0]):
+        return False
+    for i in range(meas.shape[0]):
+        inv[i] = -1
+    for k in range(nf_old):
+        inv[perm_old[k]] = k
+    missing = 0
+    for k in range(nf):
+        missing += inv[perm[k]] < 0
+    if missing > 0:
+        return False
+    for k in numba.prange(nf_old):
+        for q in range(4):
+            st_old[k, q] = st[k, q]
+        far[k] = bound[k]
+    for k in numba.prange(nf):
+        i = perm[k]
+        ko = inv[i]
+        spread[k] = _spread(meas[i, 0], meas[i, 1], vel[i, 0], vel[i, 1], st_old[ko, 0],
+                            st_old[ko, 1], st_old[ko, 2], st_old[ko, 3], c, lag)
+        bound[k] = min(far[ko], k_new)
+    for k in numba.prange(nf):
+        far[k] = -np.inf
+    return True
+
+
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
 NEAR_BAND_M = 2.0
@@ -317,7 +394,8 @@ NEAR_BAND_M = 2.0
 
 @numba.njit(cache=True, inline="always")
 def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid, pend, nbr, nf,
-                        builds, step, barrier, swarm_params, speed_ref, heading_ref, acted, ws):
+                        builds, step, cover, barrier, swarm_params, speed_ref, heading_ref, acted,
+                        ws):
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
     vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``, the active ones
     before ``pmid[k]``), when :func:`slots_cover` holds: no candidate list of its own.
@@ -332,9 +410,10 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     (:func:`~usvswarm.sensing.barrier.screen_slots_bound`): while |v - u^g| <= K_k the
     screen finds nothing. Each later step lowers K_k by the most a kappa can have fallen,
     gain/2 (s_k + max_j s_j) (:func:`_gather_slots`), and a vehicle still within its bound
-    is not screened. The bounds hold while the list is the same (``builds``: the guidance's
-    count of Verlet builds) and the steps consecutive (``step``: the step index); otherwise
-    every slot is screened afresh.
+    is not screened. The bounds hold while the steps are consecutive (``step``: the step
+    index); otherwise every slot is screened afresh. A new list (``builds``: the guidance's
+    count of Verlet builds) keeps them by vehicle (:func:`_carry_bounds`, with ``cover``:
+    :func:`slots_reach` of this step, kept for the next).
 
     **Near candidates.** A full screen also splits the slot's candidates at
     |v - u^g| + gain/2 ``NEAR_BAND_M``: the near ones (a bit mask) and F_k, the least kappa
@@ -350,8 +429,10 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     bound = ws[8]  # K_k by slot (m/s)
     spread = ws[9]  # s_k by slot (m)
     drift = ws[10]  # the swarm's mean position and velocity at the last step
-    keep = ws[11]  # (step, Verlet builds) of the bounds
-    kept = keep[0] == step - 1 and keep[1] == builds and base >= BOUND_BASE_MIN_M
+    keep = ws[11]  # (step, Verlet builds, slots) of the bounds
+    kept = keep[0] == step - 1 and base >= BOUND_BASE_MIN_M
+    moved = kept and keep[1] != builds  # a new list since the last step
+    kept = kept and keep[1] == builds and keep[2] == nf
     rv = ws[12]  # the reference as a ground velocity (rows x, y), by vehicle
     rvs = ws[13]  # ... by slot
     todo = ws[14]  # the slots to screen in full
@@ -368,10 +449,22 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             rv[0, i] += cur[i * stride, 0]
             rv[1, i] += cur[i * stride, 1]
     c = _shift(meas, vel, drift)
-    kept = kept and math.isfinite(c[0] + c[1] + c[2] + c[3])
+    finite = math.isfinite(c[0] + c[1] + c[2] + c[3])
+    kept = kept and finite
+    moved = moved and finite
+    if moved:
+        moved = _carry_bounds(meas, vel, perm, nf, ws, lag, gain, base, c)
     _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c)
+    kept = kept or moved
+    if keep[1] != builds or keep[2] != nf:
+        perm_old = ws[18]  # the slot order the bounds are kept in
+        for k in range(nf):
+            perm_old[k] = perm[k]
     keep[0] = step
     keep[1] = builds
+    keep[2] = nf
+    ws[20][0] = cover[0]
+    ws[20][1] = cover[1]
     big = 0.0
     if kept:
         for k in range(nf):

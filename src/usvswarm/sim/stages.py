@@ -34,6 +34,7 @@ from usvswarm.sensing.stage import (
     fill_direct,
     perceive_stage,
     slots_cover,
+    slots_reach,
     staged_lists,
 )
 from usvswarm.traffic.domain import ship_repulsion_kernel
@@ -93,11 +94,12 @@ def _barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_
     ugx = u_star * math.cos(psi_g)
     ugy = u_star * math.sin(psi_g)
     comp = vt_p[VT_COMPENSATE] != 0.0
-    if (not flags[F_PERCEIVE] and verlet_in_use(nb, n)
-            and slots_cover(vel, active, sw_p[SW_VISIBILITY], predict_s, br_p)):
+    slots = not flags[F_PERCEIVE] and verlet_in_use(nb, n)
+    cover = slots_reach(vel, sw_p[SW_VISIBILITY], predict_s) if slots else (0.0, 0.0)
+    if slots and slots_cover(cover, br_p):
         # ideal sensing: the guidance's Verlet list holds every pair the filter sees
         barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3], nb[4],
-                            nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], k, br_p, sw_p,
+                            nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], k, cover, br_p, sw_p,
                             sref, href, acted, ws)
     else:
         if not flags[F_PERCEIVE]:  # ideal sensing: each candidate as it measures itself
