@@ -313,11 +313,13 @@ def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
             assert slack.min() < 1e-6
 
 
-def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, predict_s=0.0):
+def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, predict_s=0.0,
+                       flip=0.0):
     """Screens of the filter over 40 steps on the guidance's Verlet list (rebuilt as the
-    engine does, on the positions predicted ``predict_s`` ahead, and once more at step 25),
-    with the slack bounds kept and without: asserts that both give the same references, to
-    the bit, and that a skipped step index makes it screen every active slot again.
+    engine does, on the positions predicted ``predict_s`` ahead, and once more at step 25,
+    where a fraction ``flip`` of the vehicles is lost or found again), with the slack bounds
+    kept and without: asserts that both give the same references, to the bit, and that a
+    skipped step index makes it screen every active slot again.
     Returns (screens kept, screens without, near-only screens, screens at step 25)."""
     from usvswarm.guidance.verlet import (
         I_BUILDS,
@@ -350,6 +352,8 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, p
     at_build = 0
     for step in range(40):
         gpos = meas + predict_s * vel
+        if step == 25:
+            act = act ^ (g.uniform(size=n) < flip)
         if step == 25 or not verlet_is_valid(gpos, act, sw, nb):
             nb = verlet_build(gpos, act, sw, nb)
         cover = stage.slots_reach(vel, 20.0, predict_s)
@@ -376,19 +380,28 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, p
         assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
         meas = meas + dt * vel
         vel = vel + g.normal(0, accel * dt, (n, 2))
-    assert screened[1] == 40 * int(act.sum())
     assert screened[0] <= screened[1]
     return screened[0], screened[1], near, at_build
 
 
 @settings(max_examples=20, deadline=None)
 @given(st.integers(2, 150), st.integers(0, 2**31), st.floats(0.05, 0.5), st.floats(0.0, 0.3),
-       st.sampled_from([0.0, 0.05]), st.floats(3.0, 12.0), st.sampled_from([0.0, 1.5]))
-def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing, predict):
+       st.sampled_from([0.0, 0.05]), st.floats(3.0, 12.0), st.sampled_from([0.0, 1.5]),
+       st.sampled_from([0.0, 0.1]))
+def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing, predict, flip):
     """The filter with slack bounds kept across steps and carried over new Verlet lists
     changes the references exactly as one that screens every vehicle every step (close
-    pairs, lost vehicles, accelerations, lists on predicted positions)."""
-    _slack_bound_steps(n, seed, accel, jitter, lost, spacing, predict_s=predict)
+    pairs, lost vehicles and vehicles lost or found at a new list, accelerations, lists on
+    predicted positions)."""
+    _slack_bound_steps(n, seed, accel, jitter, lost, spacing, predict_s=predict, flip=flip)
+
+
+@pytest.mark.parametrize("seed", [8, 15, 24])
+def test_a_vehicle_lost_at_a_new_list_is_screened_again(seed):
+    """A neighbour lost at a new list takes its half-plane whole, which no carried bound
+    (of shared half-planes) covers: the slots next to it are screened afresh (these seeds
+    changed a reference when the bounds were carried there)."""
+    _slack_bound_steps(100, seed, 0.2, 0.2, 0.05, 4.0, flip=0.1)
 
 
 def test_slack_bounds_save_screens():

@@ -242,10 +242,26 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
     return c, key, far, mask
 
 
+#: most near candidates a slot keeps (their slots, :func:`near_slots`); more: no split
+NEAR_CAP = 8
+
+
+@numba.njit(cache=True, inline="always")
+def near_slots(k, lo, mask, nbr, near):
+    """The slots of the near candidates of slot k (bit q - lo of ``mask``: ``nbr[q]``) into
+    ``near[k]``; returns how many, or -1 if more than ``NEAR_CAP`` (then none is kept)."""
+    j = 0
+    while mask != np.uint64(0) and j < NEAR_CAP:
+        near[k, j] = nbr[lo + trailing_zeros(mask)]
+        mask &= mask - np.uint64(1)
+        j += 1
+    return j if mask == np.uint64(0) else -1
+
+
 @numba.njit(cache=True, error_model="numpy")
-def screen_slots_near(k, vx, vy, lo, mask, nbr, st, ugx, ugy, rng2, lag, gain, base):
-    """:func:`screen_slots_bound` over the near candidates of slot k only (bit q - lo of
-    ``mask`` set: candidate ``nbr[q]``): (count screened in, least key over them)."""
+def screen_slots_near(k, vx, vy, near, count, st, ugx, ugy, rng2, lag, gain, base):
+    """:func:`screen_slots_bound` over the near candidates of slot k only (the slots
+    ``near[k, :count]``, :func:`near_slots`): (count screened in, least key over them)."""
     mx = st[k, 0]
     my = st[k, 1]
     vix = st[k, 2]
@@ -254,11 +270,9 @@ def screen_slots_near(k, vx, vy, lo, mask, nbr, st, ugx, ugy, rng2, lag, gain, b
     key = np.int32(KEY_CLAMP)
     half = 0.5 * gain
     inv_base = 1.0 / base
-    while mask != np.uint64(0):
-        q = lo + trailing_zeros(mask)
-        mask &= mask - np.uint64(1)
-        broken, kj = _slot_pair(mx, my, vix, viy, nbr[q], st, vx, vy, ugx, ugy, rng2, lag, gain,
-                                base, half, inv_base)
+    for j in range(count):
+        broken, kj = _slot_pair(mx, my, vix, viy, near[k, j], st, vx, vy, ugx, ugy, rng2, lag,
+                                gain, base, half, inv_base)
         c += broken
         key = min(key, kj)
     return c, key

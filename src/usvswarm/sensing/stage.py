@@ -25,9 +25,11 @@ from usvswarm.sensing.aggregate import aggregate_perceived
 from usvswarm.sensing.barrier import (
     KEY_CLAMP,
     KEY_SCALE,
+    NEAR_CAP,
     SCREEN_TOL,
     barrier_terms,
     constraints,
+    near_slots,
     project,
     screen_slots,
     screen_slots_bound,
@@ -49,18 +51,23 @@ def workspace(n: int, comm_state=None):
     barrier_acted (N,) bool: the filter changed the reference since the last record, and the
     state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
     (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds,
-    slots) (3,) int64, the references as ground velocities by vehicle and by slot (2, N), the slots to
-    screen (N,) int64, the far bound (N,), the near candidates' mask (N,) uint64, the slots
-    to screen on them (N,) int64, the slot order of the bounds (N,) int64, the slot state
-    before a new list (N, 4) and the last step's :func:`slots_reach` (2,))."""
+    slots) (3,) int64, the references as ground velocities by vehicle and by slot (2, N),
+    the slots to screen (N,) int64, the far bound (N,), the near candidates' slots
+    (N, NEAR_CAP) int32, the slots to screen on them (N,) int64, the slot order of the
+    bounds (N,) int64, the slot state before a new list (N, 4), the last step's
+    :func:`slots_reach` (2,), how many near candidates (N,) int64, and the bounds, near
+    candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
+    int64))."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
             np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
             np.zeros(n), np.zeros(4), np.full(3, -2, np.int64), np.empty((2, n)),
-            np.empty((2, n)), np.empty(n, np.int64), np.full(n, -np.inf), np.zeros(n, np.uint64),
-            np.empty(n, np.int64), np.zeros(n, np.int64), np.empty((n, 4)), np.zeros(2))
+            np.empty((2, n)), np.empty(n, np.int64), np.full(n, -np.inf),
+            np.zeros((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.zeros(n, np.int64),
+            np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
+            np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64))
 
 
 @numba.njit(cache=True)
@@ -344,52 +351,76 @@ def new_pair_bound(reach_m, w_mps, lag, gain, base):
 
 
 @numba.njit(cache=True, inline="always")
-def _carry_bounds(meas, vel, perm, nf, ws, lag, gain, base, c):
+def _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c):
     """Carry the slack bounds over a new Verlet list (one built since the last step, whose
     list left out no pair nearer than its reach, :func:`slots_reach`): slot k of the new
-    list (vehicle i) takes K = min(K of i's old slot, K_new), K_new (:func:`new_pair_bound`)
-    for the pairs new to i's list, which were at least reach apart at the last step. The
-    spreads against each vehicle's old slot go into ``spread`` (the step's kappa falls, as
-    for a kept list); the far bounds are dropped (the near masks are by list position).
-    False (nothing carried) when a vehicle has no old slot or K_new is not positive."""
+    list (vehicle i) takes K = min(K of i's old slot, K_new) and F = min(F of i's old slot,
+    K_new), K_new (:func:`new_pair_bound`) for the pairs new to i's list, which were at
+    least reach apart at the last step; its near candidates are the old ones, in their new
+    slots (an old one no longer listed is screened all the same: out of range, it is never
+    screened in). A slot with an inactive candidate keeps nothing (the bounds are those of
+    shared half-planes). The spreads against each vehicle's old slot go into ``spread``
+    (the step's kappa falls, as for a kept list). False (nothing carried) when a vehicle
+    has no old slot or K_new is not positive."""
     st = ws[6]
     bound = ws[8]
     spread = ws[9]
     inv = ws[14]  # scratch: old slot by vehicle (the slots to screen are written later)
-    far = ws[15]  # scratch: the old bounds, by old slot
+    far = ws[15]
+    near = ws[16]
+    inv_new = ws[17]  # scratch: new slot by vehicle (likewise)
     nf_old = ws[11][2]
     perm_old = ws[18]
     st_old = ws[19]
+    near_n = ws[21]
+    old = ws[22]  # scratch: K and F by old slot
+    near_old = ws[23]
+    near_n_old = ws[24]
     k_new = new_pair_bound(ws[20][0], ws[20][1], lag, gain, base)
     if not (k_new > 0.0 and 0 <= nf_old <= perm_old.shape[0]):
         return False
-    for i in range(meas.shape[0]):
+    n = meas.shape[0]
+    for i in range(n):
         inv[i] = -1
+        inv_new[i] = -1
     for k in range(nf_old):
         inv[perm_old[k]] = k
     missing = 0
     for k in range(nf):
+        inv_new[perm[k]] = k
         missing += inv[perm[k]] < 0
     if missing > 0:
         return False
     for k in numba.prange(nf_old):
         for q in range(4):
             st_old[k, q] = st[k, q]
-        far[k] = bound[k]
+        old[0, k] = bound[k]
+        old[1, k] = far[k]
+        near_n_old[k] = near_n[k]
+        for j in range(NEAR_CAP):
+            near_old[k, j] = near[k, j]
     for k in numba.prange(nf):
         i = perm[k]
         ko = inv[i]
         spread[k] = _spread(meas[i, 0], meas[i, 1], vel[i, 0], vel[i, 1], st_old[ko, 0],
                             st_old[ko, 1], st_old[ko, 2], st_old[ko, 3], c, lag)
-        bound[k] = min(far[ko], k_new)
-    for k in numba.prange(nf):
-        far[k] = -np.inf
+        shared = pmid[k] == pend[k]  # every candidate active
+        bound[k] = min(old[0, ko], k_new) if shared else -np.inf
+        f = min(old[1, ko], k_new) if shared else -np.inf
+        m = near_n_old[ko] if f > -np.inf else 0
+        lost = 0
+        for j in range(m):
+            q = inv_new[perm_old[near_old[ko, j]]]
+            near[k, j] = q
+            lost += q < 0  # no longer a slot (not finite): no split
+        near_n[k] = m
+        far[k] = f if lost == 0 else -np.inf
     return True
 
 
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
-NEAR_BAND_M = 2.0
+NEAR_BAND_M = 3.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -416,10 +447,11 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     :func:`slots_reach` of this step, kept for the next).
 
     **Near candidates.** A full screen also splits the slot's candidates at
-    |v - u^g| + gain/2 ``NEAR_BAND_M``: the near ones (a bit mask) and F_k, the least kappa
-    of the others, lowered each step as K_k. A vehicle past K_k but within F_k can only be
-    screened in by a near candidate, so only those are screened (and K_k becomes the least
-    of their kappas and F_k); past F_k, the slot is screened in full again."""
+    |v - u^g| + gain/2 ``NEAR_BAND_M``: the near ones (their slots, at most ``NEAR_CAP``;
+    more: no split) and F_k, the least kappa of the others, lowered each step as K_k. A
+    vehicle past K_k but within F_k can only be screened in by a near candidate, so only
+    those are screened (and K_k becomes the least of their kappas and F_k); past F_k, the
+    slot is screened in full again. A new list carries both (:func:`_carry_bounds`)."""
     vmax = swarm_params[SW_SPEED_MAX]
     stride = 0 if cur.shape[0] == 1 else 1
     rng2, lag, gain, base, _ = barrier_terms(barrier)
@@ -437,8 +469,9 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     rvs = ws[13]  # ... by slot
     todo = ws[14]  # the slots to screen in full
     far = ws[15]  # F_k by slot (m/s)
-    near = ws[16]  # the near candidates' mask by slot
+    near = ws[16]  # the near candidates' slots by slot
     todo_near = ws[17]  # the slots to screen on their near candidates
+    near_n = ws[21]  # how many near candidates
     for i in numba.prange(n):  # vectorises (sincos; x and y in rows of their own; the
         acted[i] = False       # current in a loop of its own: a select here stops that)
         sn, cs = sincos(heading_ref[i])
@@ -453,7 +486,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     kept = kept and finite
     moved = moved and finite
     if moved:
-        moved = _carry_bounds(meas, vel, perm, nf, ws, lag, gain, base, c)
+        moved = _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c)
     _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c)
     kept = kept or moved
     if keep[1] != builds or keep[2] != nf:
@@ -504,8 +537,9 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             c, key, fk, mask = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy, rng2,
                                                   lag, gain, base, np.int32(t_key))
             bound[k] = key / KEY_SCALE  # used only when kept (base >= BOUND_BASE_MIN_M)
-            far[k] = fk / KEY_SCALE
-            near[k] = mask
+            m = near_slots(k, lo, mask, nbr, near) if fk > -np.int32(KEY_CLAMP) else -1
+            near_n[k] = m
+            far[k] = fk / KEY_SCALE if m >= 0 else -np.inf
         else:
             c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, base)
             far[k] = -np.inf
@@ -516,8 +550,8 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     for w in numba.prange(screened_near):
         k = todo_near[w]
         lo = ptr[k]
-        c, key = screen_slots_near(k, rvs[0, k], rvs[1, k], lo, near[k], nbr, st, ugx, ugy, rng2,
-                                   lag, gain, base)
+        c, key = screen_slots_near(k, rvs[0, k], rvs[1, k], near, near_n[k], st, ugx, ugy,
+                                   rng2, lag, gain, base)
         bound[k] = min(key / KEY_SCALE, far[k])
         if c > 0:
             acted[perm[k]] = _filter_slot(k, perm, lo, pend[k], nbr, meas, vel, active, ugx, ugy,
