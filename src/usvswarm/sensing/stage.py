@@ -420,7 +420,7 @@ def _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c):
 
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
-NEAR_BAND_M = 3.0
+NEAR_BAND_M = 2.0
 
 
 @numba.njit(cache=True, inline="always")
