@@ -54,8 +54,8 @@ def workspace(n: int, comm_state=None):
     slots) (3,) int64, the references as ground velocities by vehicle and by slot (2, N),
     the slots to screen (N,) int64, the far bound (N,), the near candidates' slots
     (N, NEAR_CAP) int32, the slots to screen on them (N,) int64, the slot order of the
-    bounds (N,) int64, the slot state before a new list (N, 4), the last step's
-    :func:`slots_reach` (2,), how many near candidates (N,) int64, and the bounds, near
+    bounds (N,) int64, the slot state before a new list (N, 4), the last step's reach and
+    W (:func:`slots_reach`) (2,), how many near candidates (N,) int64, and the bounds, near
     candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
     int64))."""
     if comm_state is None:
@@ -211,10 +211,10 @@ def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos,
 
 @numba.njit(cache=True, inline="always")
 def slots_reach(vel, visibility_m, predict_s):
-    """(reach, W): a pair that a Verlet list of the guidance, valid on the positions
-    predicted ``predict_s`` ahead (p + predict_s v) for ``visibility_m``, leaves out is farther
-    than R on the predicted positions, so at least R - predict_s |v_i - v_j| >= reach =
-    R - 2 predict_s W apart on the measured ones (less 1e-6 for rounding), with
+    """(reach, W, mean v_x, mean v_y): a pair that a Verlet list of the guidance, valid on
+    the positions predicted ``predict_s`` ahead (p + predict_s v) for ``visibility_m``, leaves
+    out is farther than R on the predicted positions, so at least R - predict_s |v_i - v_j|
+    >= reach = R - 2 predict_s W apart on the measured ones (less 1e-6 for rounding), with
     W = max_i |v_i - mean v| (|v_i - v_j| <= 2 W for every pair)."""
     n = vel.shape[0]
     mx = 0.0
@@ -230,7 +230,7 @@ def slots_reach(vel, visibility_m, predict_s):
         dy = vel[i, 1] - my
         w2 = max(w2, dx * dx + dy * dy)
     w = math.sqrt(w2)
-    return visibility_m - 2.0 * predict_s * w - 1e-6, w
+    return visibility_m - 2.0 * predict_s * w - 1e-6, w, mx, my
 
 
 @numba.njit(cache=True, inline="always")
@@ -246,25 +246,21 @@ BOUND_BASE_MIN_M = 0.01
 
 
 @numba.njit(cache=True, inline="always")
-def _shift(meas, vel, drift):
+def _shift(meas, cover, drift):
     """(c_x, c_y, c_u, c_v): the change of the swarm's mean measured position and velocity
-    since the last call, whose means ``drift`` keeps (plain loops: the same sums serial and
-    threaded)."""
+    (that of ``cover``, :func:`slots_reach`) since the last call, whose means ``drift``
+    keeps (a plain loop: the same sums serial and threaded)."""
     n = meas.shape[0]
     sx = 0.0
     sy = 0.0
-    su = 0.0
-    sv = 0.0
     for i in range(n):
         sx += meas[i, 0]
         sy += meas[i, 1]
-        su += vel[i, 0]
-        sv += vel[i, 1]
     m = max(n, 1)
     sx /= m
     sy /= m
-    su /= m
-    sv /= m
+    su = cover[2]
+    sv = cover[3]
     c = (sx - drift[0], sy - drift[1], su - drift[2], sv - drift[3])
     drift[0] = sx
     drift[1] = sy
@@ -444,7 +440,8 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     is not screened. The bounds hold while the steps are consecutive (``step``: the step
     index); otherwise every slot is screened afresh. A new list (``builds``: the guidance's
     count of Verlet builds) keeps them by vehicle (:func:`_carry_bounds`, with ``cover``:
-    :func:`slots_reach` of this step, kept for the next).
+    :func:`slots_reach` of this step: the list's reach, kept for the next, and the mean
+    velocity).
 
     **Near candidates.** A full screen also splits the slot's candidates at
     |v - u^g| + gain/2 ``NEAR_BAND_M``: the near ones (their slots, at most ``NEAR_CAP``;
@@ -481,7 +478,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         for i in numba.prange(n):
             rv[0, i] += cur[i * stride, 0]
             rv[1, i] += cur[i * stride, 1]
-    c = _shift(meas, vel, drift)
+    c = _shift(meas, cover, drift)
     finite = math.isfinite(c[0] + c[1] + c[2] + c[3])
     kept = kept and finite
     moved = moved and finite

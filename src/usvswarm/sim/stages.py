@@ -95,7 +95,7 @@ def _barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_
     ugy = u_star * math.sin(psi_g)
     comp = vt_p[VT_COMPENSATE] != 0.0
     slots = not flags[F_PERCEIVE] and verlet_in_use(nb, n)
-    cover = slots_reach(vel, sw_p[SW_VISIBILITY], predict_s) if slots else (0.0, 0.0)
+    cover = slots_reach(vel, sw_p[SW_VISIBILITY], predict_s) if slots else (0.0, 0.0, 0.0, 0.0)
     if slots and slots_cover(cover, br_p):
         # ideal sensing: the guidance's Verlet list holds every pair the filter sees
         barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3], nb[4],
