@@ -63,7 +63,8 @@ def _guidance_step_threaded(positions, velocities, headings, active, s_m, path_d
     """``guidance_step_neighbours`` with its per-vehicle ``prange`` loops on all numba threads."""
     return guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m,
                                     path_x, path_y, path_psi, land_index, resolution_m,
-                                    current_en, vt_params, swarm_params, nb, np.empty((0, 2)))
+                                    current_en, vt_params, swarm_params, nb, np.empty((0, 2)),
+                                    np.empty((2, 0)))
 
 
 def _limit_loop_py(positions, ptr, nbr, alpha, beta, two_eta, eps, out):
@@ -179,7 +180,8 @@ def run_size(n, p: SwarmParams, rng, threads, numpy_max, allpairs_max) -> str:
     step_args = (pos, zeros, heads, act, 10.0, 0.5, path_x, path_y, path_y, land, 1.0, cur, vt,
                  SwarmParams(visibility_m=p.visibility_m).as_array())
     t_step_cell = best_time(lambda: guidance_step(*step_args))
-    t_step = best_time(lambda: guidance_step_neighbours(*step_args, nb, np.empty((0, 2))))
+    t_step = best_time(lambda: guidance_step_neighbours(*step_args, nb, np.empty((0, 2)),
+                                                                np.empty((2, 0))))
     t_step_par = best_time(lambda: _guidance_step_threaded(*step_args, nb), clock=time.perf_counter)
     r_lim, r_simd = npairs / t_lim, npairs / t_simd
     r_cell, r_par, r_ver = npairs / t_cell, npairs / t_par, npairs / t_verlet

@@ -367,8 +367,8 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, p
             s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
             c, c_near = stage.barrier_stage_slots(meas, vel, act, ug[0], ug[1], cur, False, nb[2],
                                                   nb[3], nb[4], nb[5], nb[6], nb[9][I_NF],
-                                                  nb[9][I_BUILDS], k, cover, bp, sw, s, h, acted,
-                                                  ws)
+                                                  nb[9][I_BUILDS], k, cover, bp, sw, s, h,
+                                                  np.empty((2, 0)), acted, ws)
             screened[j] += c + c_near
             if j == 0:
                 near += c_near
@@ -442,7 +442,9 @@ def test_new_pair_bound_is_below_every_kappa(reach, w, lag, gain, base, stretch,
 @given(st.integers(2, 120), st.integers(0, 2**31), st.floats(0.0, 2.0))
 def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     """The filter over the guidance's Verlet list (ideal sensing, when slots_cover holds)
-    changes exactly the references the filter over its own CSR list changes, to the bit."""
+    changes exactly the references the filter over its own CSR list changes, to the bit,
+    whether it makes the references' ground velocities itself or is given them (as the
+    guidance gives them: from the vector, to rounding)."""
     from usvswarm.guidance.verlet import I_BUILDS, I_NF, neighbour_state, verlet_build
     from usvswarm.params.guidance import SwarmParams
 
@@ -460,13 +462,15 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     sref = g.uniform(0.2, 1.5, n)
     href = g.uniform(-math.pi, math.pi, n)
     cur = np.array([[0.1, -0.05]])
+    given = np.vstack([sref * np.cos(href), sref * np.sin(href)]) + cur.T
     out = []
-    for slots in (True, False):
+    for slots in (True, "given", False):
         s, h, acted = sref.copy(), href.copy(), np.zeros(n, bool)
         if slots:
+            rv = given if slots == "given" else np.empty((2, 0))
             stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[4],
                                       nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0,
-                                      stage.slots_reach(vel, 20.0, predict), bp, sw, s, h,
+                                      stage.slots_reach(vel, 20.0, predict), bp, sw, s, h, rv,
                                       acted, stage.workspace(n))
         else:
             off, idx = neighbours.csr_within(meas, 15.0)
@@ -478,5 +482,6 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
                                 SensingParams().as_array(), bp, sw, np.empty((k, 4)),
                                 np.empty((k, 2)), s, h, acted)
         out.append((s, h, acted))
-    assert np.array_equal(out[0][2], out[1][2])
-    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+    for o in out[1:]:
+        assert np.array_equal(out[0][2], o[2])
+        assert np.array_equal(out[0][0], o[0]) and np.array_equal(out[0][1], o[1])

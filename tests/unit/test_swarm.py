@@ -341,3 +341,37 @@ def test_shore_quick_rejection_changes_nothing():
     f, on, d = shore_repulsion(pts, grid)
     assert np.array_equal(on, d < SW.shore_range_m)
     assert np.all(f[~on] == 0.0)
+
+
+@pytest.mark.parametrize("compensate", [False, True])
+def test_guidance_gives_the_references_as_ground_velocities(compensate):
+    """``ref_vel`` of guidance_step_neighbours is speed_ref along heading_ref (plus the
+    current when it is compensated) to rounding: clipped speeds, the shore term, a vehicle
+    at rest in the current and lost vehicles included."""
+    from types import SimpleNamespace
+
+    from usvswarm.guidance.step import guidance_step_neighbours
+    from usvswarm.guidance.swarm import land_lookup
+    from usvswarm.guidance.verlet import neighbour_state
+    from usvswarm.guidance.virtual_target import VirtualTargetParams
+
+    g = np.random.default_rng(3)
+    n = 40
+    pos = g.uniform(12.0, 50.0, (n, 2))
+    pos[1] = pos[0] + 0.5  # a close pair: fast references, clipped
+    vel = g.normal(0.0, 0.3, (n, 2))
+    act = g.uniform(size=n) > 0.15
+    cur = g.normal(0.0, 0.1, (n, 2))
+    s = np.arange(0.0, 201.0)
+    path = SimpleNamespace(ds_m=1.0, x=s, y=np.full_like(s, 30.5), psi=np.zeros_like(s))
+    idx, res = land_lookup(shore_map())
+    vt = VirtualTargetParams(compensate_current=compensate).as_array()
+    rv = np.full((2, n), np.nan)
+    out = guidance_step_neighbours(pos, vel, np.zeros(n), act, 20.0, path.ds_m, path.x, path.y,
+                                   path.psi, idx, res, cur, vt, SW.as_array(), neighbour_state(0),
+                                   np.empty((0, 2)), rv)
+    sref, href, shore = out[4], out[5], out[6]
+    assert shore.any() and np.any(sref[act] == SW.speed_max_mps)
+    c = cur.T if compensate else 0.0
+    want = np.vstack([sref * np.cos(href), sref * np.sin(href)]) + c
+    np.testing.assert_allclose(rv, want, rtol=0, atol=1e-13)

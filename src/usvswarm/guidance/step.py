@@ -118,12 +118,16 @@ def held_course(vt_params, psi_star):
 @numba.njit(cache=True, inline="always")
 def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m, path_x,
                              path_y, path_psi, land_index, resolution_m, current_en, vt_params,
-                             swarm_params, nb, s_given):
+                             swarm_params, nb, s_given, ref_vel):
     """:func:`guidance_step` keeping the Verlet state ``nb`` across steps; returns its eight
     results and the state (pass it to the next step).
 
     ``s_given`` (N, 2): the aggregation sums S_i when they were computed elsewhere (over
     perceived neighbours, :mod:`usvswarm.sensing`); a (0, 2) array: computed here.
+    ``ref_vel`` (2, N): also the references as ground velocities, rows x and y (speed_ref
+    along heading_ref, plus the current when it is compensated; the barrier filter's
+    screen reads them, :mod:`usvswarm.sensing.stage`), from the vector the references are
+    made of, to rounding; a (2, 0) array: not wanted.
     """
     n = positions.shape[0]
     speed_ref = np.zeros(n)
@@ -173,8 +177,12 @@ def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_
     stride = 0 if current_en.shape[0] == 1 else 1  # current row: 0 (shared) or i
     vmin = swarm_params[SW_SPEED_MIN]
     vmax = swarm_params[SW_SPEED_MAX]
+    want_rv = ref_vel.shape[1] == n
     for i in numba.prange(n):
         if not active[i]:
+            if want_rv:
+                ref_vel[0, i] = current_en[i * stride, 0] if comp else 0.0
+                ref_vel[1, i] = current_en[i * stride, 1] if comp else 0.0
             continue
         # saturated aggregation (16); shore term outside the saturation
         usx, usy = _saturate(s[i, 0], s[i, 1], k_sat)
@@ -198,6 +206,19 @@ def guidance_step_neighbours(positions, velocities, headings, active, s_m, path_
         if sp > 1e-9:
             heading_ref[i] = math.atan2(vy, vx)
         speed_ref[i] = min(max(sp, vmin), vmax)
+        if want_rv:
+            if sp > 1e-9:
+                f = speed_ref[i] / sp
+                wx = f * vx
+                wy = f * vy
+            else:
+                wx = speed_ref[i] * math.cos(heading_ref[i])
+                wy = speed_ref[i] * math.sin(heading_ref[i])
+            if comp:
+                wx += current_en[i * stride, 0]
+                wy += current_en[i * stride, 1]
+            ref_vel[0, i] = wx
+            ref_vel[1, i] = wy
     return s_dot, rho, nu, psi_star, speed_ref, heading_ref, shore_active, arrived, nb
 
 
@@ -214,7 +235,8 @@ def guidance_step(positions, velocities, headings, active, s_m, path_ds_m, path_
     """
     r = guidance_step_neighbours(positions, velocities, headings, active, s_m, path_ds_m, path_x,
                                  path_y, path_psi, land_index, resolution_m, current_en, vt_params,
-                                 swarm_params, _empty_state(), np.empty((0, 2)))
+                                 swarm_params, _empty_state(), np.empty((0, 2)),
+                                 np.empty((2, 0)))
     return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
 
 

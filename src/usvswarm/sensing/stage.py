@@ -52,8 +52,8 @@ def workspace(n: int, comm_state=None):
     state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
     (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds,
     slots) (3,) int64, the references as ground velocities by vehicle and by slot (2, N),
-    the slots to screen (N,) int64, the far bound (N,), the near candidates' slots
-    (N, NEAR_CAP) int32, the slots to screen on them (N,) int64, the slot order of the
+    scratch (N,) int64, the far bound (N,), the near candidates' slots (N, NEAR_CAP)
+    int32, scratch (N,) int64 (both :func:`_carry_bounds`), the slot order of the
     bounds (N,) int64, the slot state before a new list (N, 4), the last step's reach and
     W (:func:`slots_reach`) (2,), how many near candidates (N,) int64, and the bounds, near
     candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
@@ -314,22 +314,59 @@ def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, k
         rvs[1, k] = rv[1, i]
 
 
+#: a slot's vehicle id and slot in one sort key (id * SLOT_KEY + slot, :func:`_filter_slot`)
+SLOT_KEY = 2**31
+
+
 @numba.njit(cache=True, inline="always")
-def _filter_slot(k, perm, lo, hi, nbr, meas, vel, active, ugx, ugy, barrier, vmax, cur, stride,
+def _insertion_sort(a, m):
+    """Sort ``a[:m]`` in place (a filter's few candidates: faster than ``np.sort`` there)."""
+    for x in range(1, m):
+        v = a[x]
+        y = x - 1
+        while y >= 0 and a[y] > v:
+            a[y + 1] = a[y]
+            y -= 1
+        a[y + 1] = v
+
+
+@numba.njit(cache=True, inline="always")
+def _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy, barrier, vmax, cur, stride,
                  comp, speed_ref, heading_ref):
     """The exact filter (:func:`_filter_one`) of the vehicle in slot k, which a screen
-    flagged, on its own candidates (the slots ``nbr[lo:hi]``); True if it changed the
+    flagged, on its candidates in range (of the slots ``nbr[lo:hi]``), read from the slot
+    state ``st`` and ``acts`` (:func:`_gather_slots`: the measured values, copied, so the
+    numbers of :func:`fill_direct`; near in memory, where ``meas`` by vehicle is not) and
+    taken by vehicle, as the CSR list has them: the same half-planes in the same cyclic
+    order (those out of range are off there), the same numbers. True if it changed the
     references."""
     i = perm[k]
     vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
-    m = hi - lo
-    ids = np.empty(m, np.int64)
+    rng2 = barrier[BR_RANGE] ** 2
+    mx = meas[i, 0]
+    my = meas[i, 1]
+    keys = np.empty(hi - lo, np.int64)
+    m = 0
     for q in range(lo, hi):
-        ids[q - lo] = perm[nbr[q]]
-    ids.sort()  # the CSR list's order: the same cyclic projection, the same numbers
-    p_pos, p_vel, p_age, p_ok, p_act = (np.empty((m, 2)), np.empty((m, 2)), np.empty(m),
-                                        np.empty(m, np.bool_), np.empty(m, np.bool_))
-    fill_direct(meas, vel, active, ids, p_pos, p_vel, p_age, p_ok, p_act)
+        s = nbr[q]
+        rx = mx - st[s, 0]
+        ry = my - st[s, 1]
+        keys[m] = perm[s] * SLOT_KEY + s
+        m += rx * rx + ry * ry <= rng2  # the test of constraints(): the others are off
+    if m == 0:
+        return False
+    _insertion_sort(keys, m)
+    ids = np.empty(m, np.int64)
+    p_pos, p_vel, p_age, p_ok, p_act = (np.empty((m, 2)), np.empty((m, 2)), np.zeros(m),
+                                        np.ones(m, np.bool_), np.empty(m, np.bool_))
+    for e in range(m):
+        ids[e] = keys[e] // SLOT_KEY
+        q = keys[e] - ids[e] * SLOT_KEY
+        p_pos[e, 0] = st[q, 0]
+        p_pos[e, 1] = st[q, 1]
+        p_vel[e, 0] = st[q, 2]
+        p_vel[e, 1] = st[q, 3]
+        p_act[e] = acts[q]
     return _filter_one(i, vx, vy, cx, cy, 0, m, meas, vel, ugx, ugy, ids, p_pos, p_vel, p_age,
                        p_ok, p_act, False, barrier, vmax, np.empty((m, 4)), np.empty((m, 2)),
                        speed_ref, heading_ref)
@@ -361,10 +398,10 @@ def _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c):
     st = ws[6]
     bound = ws[8]
     spread = ws[9]
-    inv = ws[14]  # scratch: old slot by vehicle (the slots to screen are written later)
+    inv = ws[14]  # scratch: old slot by vehicle
     far = ws[15]
     near = ws[16]
-    inv_new = ws[17]  # scratch: new slot by vehicle (likewise)
+    inv_new = ws[17]  # scratch: new slot by vehicle
     nf_old = ws[11][2]
     perm_old = ws[18]
     st_old = ws[19]
@@ -421,15 +458,18 @@ NEAR_BAND_M = 2.0
 
 @numba.njit(cache=True, inline="always")
 def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid, pend, nbr, nf,
-                        builds, step, cover, barrier, swarm_params, speed_ref, heading_ref, acted,
-                        ws):
+                        builds, step, cover, barrier, swarm_params, speed_ref, heading_ref, ref_vel,
+                        acted, ws):
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
     vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``, the active ones
     before ``pmid[k]``), when :func:`slots_cover` holds: no candidate list of its own.
     Measured positions, velocities and activity are gathered by slot for the screen
     (:func:`~usvswarm.sensing.barrier.screen_slots_bound`); a vehicle it flags is filtered
-    exactly on its own candidates, as :func:`barrier_stage` would. ``ws``: the engine's
-    work space (:func:`workspace`), whose scratch arrays it uses. Returns how many slots
+    exactly on its own candidates, as :func:`barrier_stage` would. ``ref_vel`` (2, N):
+    the references as ground velocities if the guidance gave them for these references
+    (``ref_vel`` of :func:`~usvswarm.guidance.step.guidance_step_neighbours`), else (2, 0):
+    made here from speed and heading. ``ws``: the engine's work space (:func:`workspace`),
+    whose scratch arrays it uses. Returns how many slots
     were screened in full and how many on their near candidates only.
 
     **Slack bounds** (they save screens and change no result). A screened slot whose
@@ -462,22 +502,25 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     kept = keep[0] == step - 1 and base >= BOUND_BASE_MIN_M
     moved = kept and keep[1] != builds  # a new list since the last step
     kept = kept and keep[1] == builds and keep[2] == nf
-    rv = ws[12]  # the reference as a ground velocity (rows x, y), by vehicle
+    given = ref_vel.shape[1] == n
+    rv = ref_vel if given else ws[12]  # the reference as a ground velocity (rows x, y)
     rvs = ws[13]  # ... by slot
-    todo = ws[14]  # the slots to screen in full
     far = ws[15]  # F_k by slot (m/s)
     near = ws[16]  # the near candidates' slots by slot
-    todo_near = ws[17]  # the slots to screen on their near candidates
     near_n = ws[21]  # how many near candidates
-    for i in numba.prange(n):  # vectorises (sincos; x and y in rows of their own; the
-        acted[i] = False       # current in a loop of its own: a select here stops that)
-        sn, cs = sincos(heading_ref[i])
-        rv[0, i] = speed_ref[i] * cs
-        rv[1, i] = speed_ref[i] * sn
-    if comp:
+    if given:
         for i in numba.prange(n):
-            rv[0, i] += cur[i * stride, 0]
-            rv[1, i] += cur[i * stride, 1]
+            acted[i] = False
+    else:
+        for i in numba.prange(n):  # vectorises (sincos; x and y in rows of their own; the
+            acted[i] = False       # current in a loop of its own: a select here stops that)
+            sn, cs = sincos(heading_ref[i])
+            rv[0, i] = speed_ref[i] * cs
+            rv[1, i] = speed_ref[i] * sn
+        if comp:
+            for i in numba.prange(n):
+                rv[0, i] += cur[i * stride, 0]
+                rv[1, i] += cur[i * stride, 1]
     c = _shift(meas, cover, drift)
     finite = math.isfinite(c[0] + c[1] + c[2] + c[3])
     kept = kept and finite
@@ -503,32 +546,31 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     band = 0.5 * gain * NEAR_BAND_M
     screened = 0
     screened_near = 0
-    for k in range(nf):  # the slack-bound tests, in slot order; the screens come after
+    for k in numba.prange(nf):  # the slack-bound test, then the screen it asks for
         drop = fall * (spread[k] + big) + 1e-12
         b = bound[k] - drop if kept else -np.inf
         f = far[k] - drop if kept else -np.inf
-        ex = rvs[0, k] - ugx
-        ey = rvs[1, k] - ugy
+        rvx = rvs[0, k]
+        rvy = rvs[1, k]
+        ex = rvx - ugx
+        ey = rvy - ugy
         e2 = ex * ex + ey * ey
         a = acts[k]
         within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
-        only_near = a & (not within) & (f > 0.0) & (e2 <= f * f)
-        bound[k] = b if within else -np.inf
-        far[k] = f if within | only_near else -np.inf
-        todo_near[screened_near] = k  # branch-free lists: written always, kept if counted
-        screened_near += only_near
-        todo[screened] = k
-        screened += a & (not within) & (not only_near)
-    for w in numba.prange(screened):
-        k = todo[w]
-        rvx = rvs[0, k]
-        rvy = rvs[1, k]
+        if within or not a:
+            bound[k] = b if within else -np.inf
+            far[k] = f if within else -np.inf
+            continue
         lo = ptr[k]
         hi = pend[k]
-        if pmid[k] == hi:  # every candidate active: screen and keep the bounds
-            ex = rvx - ugx
-            ey = rvy - ugy
-            t_key = (math.sqrt(ex * ex + ey * ey) + band) * KEY_SCALE
+        if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
+            c, key = screen_slots_near(k, rvx, rvy, near, near_n[k], st, ugx, ugy, rng2, lag,
+                                       gain, base)
+            bound[k] = min(key / KEY_SCALE, f)
+            far[k] = f
+            screened_near += 1
+        elif pmid[k] == hi:  # every candidate active: screen and keep the bounds
+            t_key = (math.sqrt(e2) + band) * KEY_SCALE
             t_key = t_key if t_key < KEY_CLAMP else KEY_CLAMP  # NaN too: all near (any split
             # is valid: F_k is the least kappa of the candidates left out)
             c, key, fk, mask = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy, rng2,
@@ -537,21 +579,14 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             m = near_slots(k, lo, mask, nbr, near) if fk > -np.int32(KEY_CLAMP) else -1
             near_n[k] = m
             far[k] = fk / KEY_SCALE if m >= 0 else -np.inf
+            screened += 1
         else:
             c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, base)
+            bound[k] = -np.inf
             far[k] = -np.inf
+            screened += 1
         if c > 0:
-            acted[perm[k]] = _filter_slot(k, perm, lo, hi, nbr, meas, vel, active, ugx, ugy,
-                                          barrier, vmax, cur, stride, comp, speed_ref,
-                                          heading_ref)
-    for w in numba.prange(screened_near):
-        k = todo_near[w]
-        lo = ptr[k]
-        c, key = screen_slots_near(k, rvs[0, k], rvs[1, k], near, near_n[k], st, ugx, ugy,
-                                   rng2, lag, gain, base)
-        bound[k] = min(key / KEY_SCALE, far[k])
-        if c > 0:
-            acted[perm[k]] = _filter_slot(k, perm, lo, pend[k], nbr, meas, vel, active, ugx, ugy,
+            acted[perm[k]] = _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy,
                                           barrier, vmax, cur, stride, comp, speed_ref,
                                           heading_ref)
     return screened, screened_near

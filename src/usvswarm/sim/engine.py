@@ -125,6 +125,8 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
     cmd_h = np.empty(n)
     s_given = np.empty((n if flags[F_PERCEIVE] else 0, 2))
     acted = np.zeros(n, np.bool_)  # the barrier changed the reference, this step
+    ref_vel = np.empty((2, n if flags[F_BARRIER] else 0))  # the guidance's, for the barrier
+    no_ref_vel = np.empty((2, 0))
     acted_since = ws[5]  # ... at some step since the last record (kept across chunks)
     lists = no_lists(n)  # the CSR candidate list, when sensing or the filter needs one
     ws[1][0] = False  # rebuild the candidate list at the start of every chunk
@@ -138,14 +140,14 @@ def _advance_body(n_steps, k0, dt, state, s_vt, loss_t, noise, use_noise, path_d
         predict(meas, vel, predict_s, gpos)
         s_dot, rho, nu, psi_star, sref, href, shore, arrived, nb = guidance(
             gpos, vel, state[:, 2], active, s_vt[0], path_ds, px, py, ppsi, land_index, res,
-            cur12, vt_p, sw_p, nb, s_given)
+            cur12, vt_p, sw_p, nb, s_given, ref_vel)
         if ships.shape[1] > 0:  # traffic: ship domains, outside the saturation
             ship_repulsion(meas, active, ships[j], ship_dom, ship_gain[0], sw_p[SW_SPEED_MIN],
                            sw_p[SW_SPEED_MAX], sref, href, in_domain)
         if flags[F_BARRIER] and not arrived:
             lists = barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_p,
-                            predict_s, flags, nb, ws, radius[0], lists, sref, href, acted,
-                            acted_since)
+                            predict_s, flags, nb, ws, radius[0], lists, sref, href,
+                            ref_vel if ships.shape[1] == 0 else no_ref_vel, acted, acted_since)
         shape(sref, href, active, ref_state, dt, rf_p, cmd_h)
         if k % record_every == 0 or arrived:
             m = r_k[0]

@@ -81,9 +81,11 @@ def _predict(meas, vel, predict_s, gpos):
 
 
 def _barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_p, predict_s,
-             flags, nb, ws, radius_m, lists, sref, href, acted, acted_since):
+             flags, nb, ws, radius_m, lists, sref, href, ref_vel, acted, acted_since):
     """The barrier filter on every vehicle's references (in place; ``acted``: where it
-    changed them, OR-ed into ``acted_since``); returns the candidate lists.
+    changed them, OR-ed into ``acted_since``); returns the candidate lists. ``ref_vel``:
+    the references as ground velocities from the guidance, or (2, 0) if something changed
+    the references since (ship domains).
 
     With ideal sensing over the guidance's Verlet list when it covers the filter's range
     (:func:`~usvswarm.sensing.stage.barrier_stage_slots`), else over the CSR candidate
@@ -100,7 +102,7 @@ def _barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_
         # ideal sensing: the guidance's Verlet list holds every pair the filter sees
         barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3], nb[4],
                             nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], k, cover, br_p, sw_p,
-                            sref, href, acted, ws)
+                            sref, href, ref_vel, acted, ws)
     else:
         if not flags[F_PERCEIVE]:  # ideal sensing: each candidate as it measures itself
             lists = staged_lists(state[:, 0:2], radius_m, ws, lists)
