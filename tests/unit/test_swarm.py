@@ -350,10 +350,10 @@ def test_guidance_gives_the_references_as_ground_velocities(compensate):
     at rest in the current and lost vehicles included."""
     from types import SimpleNamespace
 
-    from usvswarm.guidance.step import guidance_step_neighbours
     from usvswarm.guidance.swarm import land_lookup
     from usvswarm.guidance.verlet import neighbour_state
     from usvswarm.guidance.virtual_target import VirtualTargetParams
+    from usvswarm.sim.stages import guidance as guidance_step_neighbours  # the engine's kernel
 
     g = np.random.default_rng(3)
     n = 40
