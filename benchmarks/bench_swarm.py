@@ -181,7 +181,7 @@ def run_size(n, p: SwarmParams, rng, threads, numpy_max, allpairs_max) -> str:
                  SwarmParams(visibility_m=p.visibility_m).as_array())
     t_step_cell = best_time(lambda: guidance_step(*step_args))
     t_step = best_time(lambda: guidance_step_neighbours(*step_args, nb, np.empty((0, 2)),
-                                                                np.empty((2, 0))))
+                                                        np.empty((2, 0))))
     t_step_par = best_time(lambda: _guidance_step_threaded(*step_args, nb), clock=time.perf_counter)
     r_lim, r_simd = npairs / t_lim, npairs / t_simd
     r_cell, r_par, r_ver = npairs / t_cell, npairs / t_par, npairs / t_verlet

@@ -346,8 +346,8 @@ def test_shore_quick_rejection_changes_nothing():
 @pytest.mark.parametrize("compensate", [False, True])
 def test_guidance_gives_the_references_as_ground_velocities(compensate):
     """``ref_vel`` of guidance_step_neighbours is speed_ref along heading_ref (plus the
-    current when it is compensated) to rounding: clipped speeds, the shore term, a vehicle
-    at rest in the current and lost vehicles included."""
+    current when it is compensated) to rounding: clipped speeds, the shore term and lost
+    vehicles included."""
     from types import SimpleNamespace
 
     from usvswarm.guidance.swarm import land_lookup
