@@ -257,7 +257,7 @@ def test_shaped_heading_rate_and_speed_accel_are_bounded(raw, seed):
     for h in raw:
         sref = np.array([g.uniform(0.2, 1.5)])
         href = np.array([h])
-        shape_references(sref, href, np.ones(1, bool), state, dt, rp)
+        shape_references(sref, href, np.ones(1, bool), state, dt, rp, np.empty(0))
         dh = (href[0] - prev_h + math.pi) % (2 * math.pi) - math.pi
         assert abs(dh) <= 0.8 * 0.25 * dt + 1e-12
         assert abs(sref[0] - prev_u) <= 0.2 * dt + 1e-12
@@ -270,7 +270,7 @@ def test_shaped_heading_converges_to_a_constant_reference():
     for _ in range(600):
         sref = np.array([1.0])
         href = np.array([2.0])
-        shape_references(sref, href, np.ones(1, bool), state, 0.1, rp)
+        shape_references(sref, href, np.ones(1, bool), state, 0.1, rp, np.empty(0))
     assert href[0] == pytest.approx(2.0, abs=1e-3)
 
 
@@ -356,7 +356,7 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, p
             act = act ^ (g.uniform(size=n) < flip)
         if step == 25 or not verlet_is_valid(gpos, act, sw, nb):
             nb = verlet_build(gpos, act, sw, nb)
-        cover = stage.slots_reach(vel, 20.0, predict_s)
+        cover = stage.slots_reach(meas, vel, 20.0, predict_s)
         assert stage.slots_cover(cover, bp)
         k = step + 3 if step >= 30 else step  # a gap in the steps: nothing kept may be used
         v = ug + g.normal(0, jitter, (n, 2))
@@ -394,6 +394,12 @@ def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing, pred
     pairs, lost vehicles and vehicles lost or found at a new list, accelerations, lists on
     predicted positions)."""
     _slack_bound_steps(n, seed, accel, jitter, lost, spacing, predict_s=predict, flip=flip)
+
+
+def test_slack_bounds_change_nothing_in_many_blocks():
+    """The same over many blocks of slots, with a new list mid-way (the bounds carried)."""
+    _slack_bound_steps(stage.SLOT_BLOCK * 3 + 5, 2, 0.2, 0.2, 0.05, 6.0, predict_s=1.5,
+                       flip=0.1)
 
 
 @pytest.mark.parametrize("seed", [8, 15, 24])
@@ -445,6 +451,28 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     changes exactly the references the filter over its own CSR list changes, to the bit,
     whether it makes the references' ground velocities itself or is given them (as the
     guidance gives them: from the vector, to rounding)."""
+    _verlet_equals_csr(n, seed, predict)
+
+
+@pytest.mark.parametrize("n", [stage.SLOT_BLOCK * 3 + 17, stage.SLOT_BLOCK * 8])
+def test_barrier_on_the_verlet_list_in_many_blocks(n):
+    """The same with many blocks of slots (the screen runs over blocks in a strided
+    order): every block is screened, and vehicles in each are filtered."""
+    acted = _verlet_equals_csr(n, 3, 0.5)
+    blocks = np.arange(n) // stage.SLOT_BLOCK
+    assert np.unique(blocks[acted]).size == blocks.max() + 1
+
+
+@pytest.mark.parametrize("nblk", [*range(1, 40), 64, 257, 1000, 4097])
+def test_block_stride_visits_every_block_once(nblk):
+    """Block (j stride) mod nblk over j < nblk is each block exactly once."""
+    s = stage.block_stride(nblk)
+    assert sorted((j * s) % nblk for j in range(nblk)) == list(range(nblk))
+
+
+def _verlet_equals_csr(n, seed, predict):
+    """Asserts :func:`test_barrier_on_the_verlet_list_equals_the_csr_list` for one swarm;
+    returns which vehicles the filter changed (all False if slots_cover fails)."""
     from usvswarm.guidance.verlet import I_BUILDS, I_NF, neighbour_state, verlet_build
     from usvswarm.params.guidance import SwarmParams
 
@@ -457,8 +485,8 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     bp = BarrierParams(range_m=12.0).as_array(0.0)
     gpos = meas + predict * vel
     nb = verlet_build(gpos, act, sw, neighbour_state(n, 16))
-    if not stage.slots_cover(stage.slots_reach(vel, 20.0, predict), bp):
-        return
+    if not stage.slots_cover(stage.slots_reach(meas, vel, 20.0, predict), bp):
+        return np.zeros(n, bool)
     sref = g.uniform(0.2, 1.5, n)
     href = g.uniform(-math.pi, math.pi, n)
     cur = np.array([[0.1, -0.05]])
@@ -470,7 +498,7 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
             rv = given if slots == "given" else np.empty((2, 0))
             stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[4],
                                       nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0,
-                                      stage.slots_reach(vel, 20.0, predict), bp, sw, s, h, rv,
+                                      stage.slots_reach(meas, vel, 20.0, predict), bp, sw, s, h, rv,
                                       acted, stage.workspace(n))
         else:
             off, idx = neighbours.csr_within(meas, 15.0)
@@ -485,3 +513,4 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
     for o in out[1:]:
         assert np.array_equal(out[0][2], o[2])
         assert np.array_equal(out[0][0], o[0]) and np.array_equal(out[0][1], o[1])
+    return out[0][2]

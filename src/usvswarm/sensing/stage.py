@@ -51,8 +51,8 @@ def workspace(n: int, comm_state=None):
     barrier_acted (N,) bool: the filter changed the reference since the last record, and the
     state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
     (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds,
-    slots) (3,) int64, the references as ground velocities by vehicle and by slot (2, N),
-    scratch (N,) int64, the far bound (N,), the near candidates' slots (N, NEAR_CAP)
+    slots) (3,) int64, the references as ground velocities by vehicle (2, N), a free place
+    ((2, 0): the screen reads the references by vehicle), scratch (N,) int64, the far bound (N,), the near candidates' slots (N, NEAR_CAP)
     int32, scratch (N,) int64 (both :func:`_carry_bounds`), the slot order of the
     bounds (N,) int64, the slot state before a new list (N, 4), the last step's reach and
     W (:func:`slots_reach`) (2,), how many near candidates (N,) int64, and the bounds, near
@@ -64,7 +64,7 @@ def workspace(n: int, comm_state=None):
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
             np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
             np.zeros(n), np.zeros(4), np.full(3, -2, np.int64), np.empty((2, n)),
-            np.empty((2, n)), np.empty(n, np.int64), np.full(n, -np.inf),
+            np.empty((2, 0)), np.empty(n, np.int64), np.full(n, -np.inf),
             np.zeros((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.zeros(n, np.int64),
             np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
             np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64))
@@ -210,27 +210,33 @@ def barrier_stage(meas, vel, active, ugx, ugy, cur, comp, offsets, index, p_pos,
 
 
 @numba.njit(cache=True, inline="always")
-def slots_reach(vel, visibility_m, predict_s):
-    """(reach, W, mean v_x, mean v_y): a pair that a Verlet list of the guidance, valid on
-    the positions predicted ``predict_s`` ahead (p + predict_s v) for ``visibility_m``, leaves
-    out is farther than R on the predicted positions, so at least R - predict_s |v_i - v_j|
-    >= reach = R - 2 predict_s W apart on the measured ones (less 1e-6 for rounding), with
-    W = max_i |v_i - mean v| (|v_i - v_j| <= 2 W for every pair)."""
+def slots_reach(meas, vel, visibility_m, predict_s):
+    """(reach, W, mean v_x, mean v_y, mean x, mean y): a pair that a Verlet list of the
+    guidance, valid on the positions predicted ``predict_s`` ahead (p + predict_s v) for
+    ``visibility_m``, leaves out is farther than R on the predicted positions, so at least
+    R - predict_s |v_i - v_j| >= reach = R - 2 predict_s W apart on the measured ones (less
+    1e-6 for rounding), with W = max_i |v_i - mean v| (|v_i - v_j| <= 2 W for every pair).
+    The mean measured position rides along (:func:`_shift`): one pass for both means."""
     n = vel.shape[0]
     mx = 0.0
     my = 0.0
+    sx = 0.0
+    sy = 0.0
     for i in range(n):
         mx += vel[i, 0]
         my += vel[i, 1]
-    mx /= max(n, 1)
-    my /= max(n, 1)
+        sx += meas[i, 0]
+        sy += meas[i, 1]
+    m = max(n, 1)
+    mx /= m
+    my /= m
     w2 = 0.0
-    for i in range(n):
+    for i in numba.prange(n):  # a max: the same in any order, so on any thread count
         dx = vel[i, 0] - mx
         dy = vel[i, 1] - my
         w2 = max(w2, dx * dx + dy * dy)
     w = math.sqrt(w2)
-    return visibility_m - 2.0 * predict_s * w - 1e-6, w, mx, my
+    return visibility_m - 2.0 * predict_s * w - 1e-6, w, mx, my, sx / m, sy / m
 
 
 @numba.njit(cache=True, inline="always")
@@ -246,26 +252,15 @@ BOUND_BASE_MIN_M = 0.01
 
 
 @numba.njit(cache=True, inline="always")
-def _shift(meas, cover, drift):
+def _shift(cover, drift):
     """(c_x, c_y, c_u, c_v): the change of the swarm's mean measured position and velocity
-    (that of ``cover``, :func:`slots_reach`) since the last call, whose means ``drift``
-    keeps (a plain loop: the same sums serial and threaded)."""
-    n = meas.shape[0]
-    sx = 0.0
-    sy = 0.0
-    for i in range(n):
-        sx += meas[i, 0]
-        sy += meas[i, 1]
-    m = max(n, 1)
-    sx /= m
-    sy /= m
-    su = cover[2]
-    sv = cover[3]
-    c = (sx - drift[0], sy - drift[1], su - drift[2], sv - drift[3])
-    drift[0] = sx
-    drift[1] = sy
-    drift[2] = su
-    drift[3] = sv
+    (those of ``cover``, :func:`slots_reach`) since the last call, whose means ``drift``
+    keeps."""
+    c = (cover[4] - drift[0], cover[5] - drift[1], cover[2] - drift[2], cover[3] - drift[3])
+    drift[0] = cover[4]
+    drift[1] = cover[5]
+    drift[2] = cover[2]
+    drift[3] = cover[3]
     return c
 
 
@@ -284,9 +279,9 @@ def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
 
 
 @numba.njit(cache=True, inline="always")
-def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c):
-    """Measured x, y, v_x, v_y, activity and the reference as a ground velocity (``rv``,
-    by vehicle) by slot into ``st``, ``acts`` and ``rvs``.
+def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c):
+    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``; returns the
+    largest spread (0 unless ``kept``).
 
     When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
     spread s_k = |dq_k - c_q| + lag |dv_k - c_v| goes into ``spread``, with q = x + lag v the
@@ -295,8 +290,9 @@ def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, k
     the distance, so it falls by at most gain/2 (|dq_k - dq_j| + lag |dv_k - dv_j|) in the
     step, with |dq_k - dq_j| <= |dq_k - c_q| + |dq_j - c_q| for any c_q (a common shift
     changes no distance; likewise dv): at most gain/2 (s_k + s_j). c, c_v: the swarm's
-    mean changes (:func:`_shift`), c_q = c + lag c_v. No reduction in the loop, so it
-    vectorises."""
+    mean changes (:func:`_shift`), c_q = c + lag c_v. The largest spread is a max
+    reduction: the same in any order, so on any thread count."""
+    big = 0.0
     for k in numba.prange(nf):
         i = perm[k]
         x = meas[i, 0]
@@ -304,14 +300,15 @@ def _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, k
         u = vel[i, 0]
         v = vel[i, 1]
         if kept:
-            spread[k] = _spread(x, y, u, v, st[k, 0], st[k, 1], st[k, 2], st[k, 3], c, lag)
+            s = _spread(x, y, u, v, st[k, 0], st[k, 1], st[k, 2], st[k, 3], c, lag)
+            spread[k] = s
+            big = max(big, s)
         st[k, 0] = x
         st[k, 1] = y
         st[k, 2] = u
         st[k, 3] = v
         acts[k] = active[i]
-        rvs[0, k] = rv[0, i]
-        rvs[1, k] = rv[1, i]
+    return big
 
 
 #: a slot's vehicle id and slot in one sort key (id * SLOT_KEY + slot, :func:`_filter_slot`)
@@ -451,6 +448,30 @@ def _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c):
     return True
 
 
+#: slots per block of the screening loop (:func:`block_stride`)
+SLOT_BLOCK = 256
+
+
+@numba.njit(cache=True, inline="always")
+def block_stride(nblk):
+    """A stride coprime with ``nblk`` near 0.618 ``nblk``: block j of a ``prange`` over
+    blocks is block (j stride) mod nblk, so the contiguous share of blocks each thread gets
+    is spread over the whole slot range, where the screens are not (they gather where the
+    swarm is tight). The blocks' results do not depend on their order. (Not asked of
+    ``numba.get_num_threads``: that would keep the caller out of numba's cache.)"""
+    if nblk <= 2:
+        return 1
+    s = int(0.618 * nblk)
+    while True:
+        x = s
+        y = nblk
+        while y:
+            x, y = y, x % y
+        if x == 1:
+            return s
+        s += 1
+
+
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
 NEAR_BAND_M = 2.0
@@ -504,7 +525,6 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     kept = kept and keep[1] == builds and keep[2] == nf
     given = ref_vel.shape[1] == n
     rv = ref_vel if given else ws[12]  # the reference as a ground velocity (rows x, y)
-    rvs = ws[13]  # ... by slot
     far = ws[15]  # F_k by slot (m/s)
     near = ws[16]  # the near candidates' slots by slot
     near_n = ws[21]  # how many near candidates
@@ -521,13 +541,16 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             for i in numba.prange(n):
                 rv[0, i] += cur[i * stride, 0]
                 rv[1, i] += cur[i * stride, 1]
-    c = _shift(meas, cover, drift)
+    c = _shift(cover, drift)
     finite = math.isfinite(c[0] + c[1] + c[2] + c[3])
     kept = kept and finite
     moved = moved and finite
     if moved:
         moved = _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c)
-    _gather_slots(meas, vel, active, rv, perm, nf, st, acts, rvs, spread, lag, kept, c)
+    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c)
+    if moved:  # the spreads against the old slots (_carry_bounds)
+        for k in numba.prange(nf):
+            big = max(big, spread[k])
     kept = kept or moved
     if keep[1] != builds or keep[2] != nf:
         perm_old = ws[18]  # the slot order the bounds are kept in
@@ -538,55 +561,57 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     keep[2] = nf
     ws[20][0] = cover[0]
     ws[20][1] = cover[1]
-    big = 0.0
-    if kept:
-        for k in range(nf):
-            big = max(big, spread[k])
     fall = 0.5 * gain * (1.0 + 1e-9)
     band = 0.5 * gain * NEAR_BAND_M
     screened = 0
     screened_near = 0
-    for k in numba.prange(nf):  # the slack-bound test, then the screen it asks for
-        drop = fall * (spread[k] + big) + 1e-12
-        b = bound[k] - drop if kept else -np.inf
-        f = far[k] - drop if kept else -np.inf
-        rvx = rvs[0, k]
-        rvy = rvs[1, k]
-        ex = rvx - ugx
-        ey = rvy - ugy
-        e2 = ex * ex + ey * ey
-        a = acts[k]
-        within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
-        if within or not a:
-            bound[k] = b if within else -np.inf
-            far[k] = f if within else -np.inf
-            continue
-        lo = ptr[k]
-        hi = pend[k]
-        if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
-            c, key = screen_slots_near(k, rvx, rvy, near, near_n[k], st, ugx, ugy, rng2, lag,
-                                       gain, base)
-            bound[k] = min(key / KEY_SCALE, f)
-            far[k] = f
-            screened_near += 1
-        elif pmid[k] == hi:  # every candidate active: screen and keep the bounds
-            t_key = (math.sqrt(e2) + band) * KEY_SCALE
-            t_key = t_key if t_key < KEY_CLAMP else KEY_CLAMP  # NaN too: all near (any split
-            # is valid: F_k is the least kappa of the candidates left out)
-            c, key, fk, mask = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy, rng2,
-                                                  lag, gain, base, np.int32(t_key))
-            bound[k] = key / KEY_SCALE  # used only when kept (base >= BOUND_BASE_MIN_M)
-            m = near_slots(k, lo, mask, nbr, near) if fk > -np.int32(KEY_CLAMP) else -1
-            near_n[k] = m
-            far[k] = fk / KEY_SCALE if m >= 0 else -np.inf
-            screened += 1
-        else:
-            c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, base)
-            bound[k] = -np.inf
-            far[k] = -np.inf
-            screened += 1
-        if c > 0:
-            acted[perm[k]] = _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy,
-                                          barrier, vmax, cur, stride, comp, speed_ref,
-                                          heading_ref)
+    nblk = (nf + SLOT_BLOCK - 1) // SLOT_BLOCK
+    sb = block_stride(nblk)
+    for j in numba.prange(nblk):  # the slack-bound test, then the screen it asks for, by
+        b0 = (j * sb) % nblk * SLOT_BLOCK  # blocks of slots spread over the threads
+        for k in range(b0, min(nf, b0 + SLOT_BLOCK)):
+            drop = fall * (spread[k] + big) + 1e-12
+            b = bound[k] - drop if kept else -np.inf
+            f = far[k] - drop if kept else -np.inf
+            rvx = rv[0, perm[k]]
+            rvy = rv[1, perm[k]]
+            ex = rvx - ugx
+            ey = rvy - ugy
+            e2 = ex * ex + ey * ey
+            a = acts[k]
+            within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
+            if within or not a:
+                bound[k] = b if within else -np.inf
+                far[k] = f if within else -np.inf
+                continue
+            lo = ptr[k]
+            hi = pend[k]
+            if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
+                c, key = screen_slots_near(k, rvx, rvy, near, near_n[k], st, ugx, ugy, rng2,
+                                           lag, gain, base)
+                bound[k] = min(key / KEY_SCALE, f)
+                far[k] = f
+                screened_near += 1
+            elif pmid[k] == hi:  # every candidate active: screen and keep the bounds
+                t_key = (math.sqrt(e2) + band) * KEY_SCALE
+                # NaN too: all near (any split is valid: F_k is the least kappa of the
+                # candidates left out)
+                t_key = t_key if t_key < KEY_CLAMP else KEY_CLAMP
+                c, key, fk, mask = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy,
+                                                      rng2, lag, gain, base, np.int32(t_key))
+                bound[k] = key / KEY_SCALE  # used only when kept (base >= BOUND_BASE_MIN_M)
+                m = near_slots(k, lo, mask, nbr, near) if fk > -np.int32(KEY_CLAMP) else -1
+                near_n[k] = m
+                far[k] = fk / KEY_SCALE if m >= 0 else -np.inf
+                screened += 1
+            else:
+                c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain,
+                                 base)
+                bound[k] = -np.inf
+                far[k] = -np.inf
+                screened += 1
+            if c > 0:
+                acted[perm[k]] = _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx,
+                                              ugy, barrier, vmax, cur, stride, comp,
+                                              speed_ref, heading_ref)
     return screened, screened_near

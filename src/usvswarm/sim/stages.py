@@ -26,7 +26,7 @@ from usvswarm.guidance.step import guidance_step_neighbours, held_course
 from usvswarm.guidance.verlet import I_BUILDS, I_NF, verlet_in_use
 from usvswarm.numerics import compiled_variant
 from usvswarm.params.guidance import SW_VISIBILITY, VT_COMPENSATE, VT_SPEED
-from usvswarm.params.reference import RF_LEAD, RF_ON
+from usvswarm.params.reference import RF_ON
 from usvswarm.sensing.stage import (
     F_PERCEIVE,
     barrier_stage,
@@ -97,7 +97,8 @@ def _barrier(k, state, meas, vel, active, vt_p, psi_star, cur12, sw_p, sn_p, br_
     ugy = u_star * math.sin(psi_g)
     comp = vt_p[VT_COMPENSATE] != 0.0
     slots = not flags[F_PERCEIVE] and verlet_in_use(nb, n)
-    cover = slots_reach(vel, sw_p[SW_VISIBILITY], predict_s) if slots else (0.0, 0.0, 0.0, 0.0)
+    cover = (slots_reach(meas, vel, sw_p[SW_VISIBILITY], predict_s) if slots
+             else (0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
     if slots and slots_cover(cover, br_p):
         # ideal sensing: the guidance's Verlet list holds every pair the filter sees
         barrier_stage_slots(meas, vel, active, ugx, ugy, cur12, comp, nb[2], nb[3], nb[4],
@@ -121,10 +122,7 @@ def _shape(sref, href, active, ref_state, dt, rf_p, cmd_h):
     and the heading the autopilot gets, the shaped reference plus the lead r_d / k_p
     (``cmd_h``); without shaping ``cmd_h`` is the raw reference."""
     if rf_p[RF_ON] != 0.0:
-        shape_references(sref, href, active, ref_state, dt, rf_p)
-        lead = rf_p[RF_LEAD]
-        for i in numba.prange(sref.shape[0]):
-            cmd_h[i] = href[i] + lead * ref_state[i, 1]
+        shape_references(sref, href, active, ref_state, dt, rf_p, cmd_h)
     else:
         cmd_h[:] = href
 

@@ -13,7 +13,14 @@ import math
 import numba
 import numpy as np
 
-from usvswarm.params.reference import RF_ACCEL, RF_OMEGA, RF_RATE, RF_SPEED_ACCEL, RF_ZETA
+from usvswarm.params.reference import (
+    RF_ACCEL,
+    RF_LEAD,
+    RF_OMEGA,
+    RF_RATE,
+    RF_SPEED_ACCEL,
+    RF_ZETA,
+)
 
 TWO_PI = 2.0 * math.pi
 
@@ -59,8 +66,12 @@ def shape_one(i, speed_ref, heading_ref, ref_state, dt, rp):
 
 
 @numba.njit(cache=True, inline="always")
-def shape_references(speed_ref, heading_ref, active, ref_state, dt, rp):
-    """Shape every active vehicle's references in place (``prange`` over vehicles)."""
+def shape_references(speed_ref, heading_ref, active, ref_state, dt, rp, cmd_h):
+    """Shape every active vehicle's references in place (``prange`` over vehicles) and, in
+    the same pass, the heading the autopilot gets into ``cmd_h`` (N,): the shaped reference
+    plus the lead r_d ``RF_LEAD`` (s); a (0,) ``cmd_h``: none."""
+    lead = rp[RF_LEAD]
+    command = cmd_h.shape[0] > 0
     for i in numba.prange(speed_ref.shape[0]):
         if active[i]:
             shape_one(i, speed_ref, heading_ref, ref_state, dt, rp)
@@ -68,3 +79,5 @@ def shape_references(speed_ref, heading_ref, active, ref_state, dt, rp):
             ref_state[i, 0] = heading_ref[i]
             ref_state[i, 1] = 0.0
             ref_state[i, 2] = speed_ref[i]
+        if command:
+            cmd_h[i] = heading_ref[i] + lead * ref_state[i, 1]
