@@ -375,3 +375,47 @@ def test_guidance_gives_the_references_as_ground_velocities(compensate):
     c = cur.T if compensate else 0.0
     want = np.vstack([sref * np.cos(href), sref * np.sin(href)]) + c
     np.testing.assert_allclose(rv, want, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("compensate", [False, True])
+def test_ref_vel_of_a_vehicle_with_no_desired_velocity(compensate):
+    """A vehicle whose desired velocity is zero (the swarm has arrived: u^g = 0; no
+    aggregation, no shore, no current to compensate) keeps its heading at the slowest
+    speed, and ``ref_vel`` says so: speed_min along the kept heading (plus its current when
+    compensated). Vehicles with a current to compensate have a desired velocity: -c."""
+    from types import SimpleNamespace
+
+    from usvswarm.guidance.swarm import land_lookup
+    from usvswarm.guidance.verlet import neighbour_state
+    from usvswarm.guidance.virtual_target import VirtualTargetParams
+    from usvswarm.sim.stages import guidance as guidance_step_neighbours  # the engine's kernel
+
+    g = np.random.default_rng(5)
+    n = 12
+    pos = g.uniform(50.0, 56.0, (n, 2))  # past the end of the path, 40 m from the land
+    heading = g.uniform(-math.pi, math.pi, n)
+    act = np.ones(n, bool)
+    act[3] = False
+    cur = np.zeros((n, 2))
+    cur[n // 2:] = g.normal(0.0, 0.2, (n - n // 2, 2))
+    s = np.arange(0.0, 41.0)
+    path = SimpleNamespace(ds_m=1.0, x=s + 10.0, y=np.full_like(s, 30.5), psi=np.zeros_like(s))
+    idx, res = land_lookup(shore_map())
+    vt = VirtualTargetParams(compensate_current=compensate).as_array()
+    rv = np.full((2, n), np.nan)
+    out = guidance_step_neighbours(pos, g.normal(0.0, 0.3, (n, 2)), heading, act, 40.0,
+                                   path.ds_m, path.x, path.y, path.psi, idx, res, cur, vt,
+                                   SW.as_array(), neighbour_state(0), np.zeros((n, 2)), rv)
+    sref, href, shore, arrived = out[4], out[5], out[6], out[7]
+    assert arrived and not shore.any()
+    still = act.copy()
+    if compensate:
+        still[n // 2:] = False  # w = -c: these steer against their current
+        np.testing.assert_allclose(href[n // 2:], np.arctan2(-cur[n // 2:, 1], -cur[n // 2:, 0]))
+    assert np.array_equal(href[still], heading[still])
+    assert np.all(sref[still] == SW.speed_min_mps)
+    c = cur.T if compensate else 0.0
+    want = np.vstack([sref * np.cos(href), sref * np.sin(href)]) + c
+    np.testing.assert_allclose(rv, want, rtol=0, atol=1e-13)
+    assert np.array_equal(rv[:, still], (np.vstack([np.cos(heading), np.sin(heading)])
+                                         * SW.speed_min_mps + c)[:, still])
