@@ -329,20 +329,21 @@ def _insertion_sort(a, m):
 
 @numba.njit(cache=True, inline="always")
 def _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy, barrier, vmax, cur, stride,
-                 comp, speed_ref, heading_ref):
+                 comp, speed_ref, heading_ref, scratch):
     """The exact filter (:func:`_filter_one`) of the vehicle in slot k, which a screen
     flagged, on its candidates in range (of the slots ``nbr[lo:hi]``), read from the slot
     state ``st`` and ``acts`` (:func:`_gather_slots`: the measured values, copied, so the
     numbers of :func:`fill_direct`; near in memory, where ``meas`` by vehicle is not) and
     taken by vehicle, as the CSR list has them: the same half-planes in the same cyclic
-    order (those out of range are off there), the same numbers. True if it changed the
+    order (those out of range are off there), the same numbers. ``scratch``: one row of
+    :func:`filter_scratch` (at least ``hi - lo`` long). True if it changed the
     references."""
     i = perm[k]
     vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
     rng2 = barrier[BR_RANGE] ** 2
     mx = meas[i, 0]
     my = meas[i, 1]
-    keys = np.empty(hi - lo, np.int64)
+    keys, ids, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = scratch
     m = 0
     for q in range(lo, hi):
         s = nbr[q]
@@ -353,9 +354,6 @@ def _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy, barrier, v
     if m == 0:
         return False
     _insertion_sort(keys, m)
-    ids = np.empty(m, np.int64)
-    p_pos, p_vel, p_age, p_ok, p_act = (np.empty((m, 2)), np.empty((m, 2)), np.zeros(m),
-                                        np.ones(m, np.bool_), np.empty(m, np.bool_))
     for e in range(m):
         ids[e] = keys[e] // SLOT_KEY
         q = keys[e] - ids[e] * SLOT_KEY
@@ -365,8 +363,20 @@ def _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy, barrier, v
         p_vel[e, 1] = st[q, 3]
         p_act[e] = acts[q]
     return _filter_one(i, vx, vy, cx, cy, 0, m, meas, vel, ugx, ugy, ids, p_pos, p_vel, p_age,
-                       p_ok, p_act, False, barrier, vmax, np.empty((m, 4)), np.empty((m, 2)),
-                       speed_ref, heading_ref)
+                       p_ok, p_act, False, barrier, vmax, cn, corr, speed_ref, heading_ref)
+
+
+@numba.njit(cache=True, inline="always")
+def filter_scratch(rows, length):
+    """Scratch of :func:`_filter_slot`, one row per block of slots (a block's filters run one
+    after the other, on one thread): sort keys, ids, positions, velocities, ages (0), heard
+    (True), activity, constraint rows and Dykstra corrections, each ``length`` long (the
+    most candidates a slot has): a handful of allocations per step instead of nine per
+    filtered vehicle."""
+    return (np.empty((rows, length), np.int64), np.empty((rows, length), np.int64),
+            np.empty((rows, length, 2)), np.empty((rows, length, 2)), np.zeros((rows, length)),
+            np.ones((rows, length), np.bool_), np.empty((rows, length), np.bool_),
+            np.empty((rows, length, 4)), np.empty((rows, length, 2)))
 
 
 @numba.njit(cache=True)
@@ -474,7 +484,7 @@ def block_stride(nblk):
 
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
-NEAR_BAND_M = 2.0
+NEAR_BAND_M = 4.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -567,6 +577,10 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     screened_near = 0
     nblk = (nf + SLOT_BLOCK - 1) // SLOT_BLOCK
     sb = block_stride(nblk)
+    most = 0
+    for k in range(nf):  # an integer max: vectorises
+        most = max(most, pend[k] - ptr[k])
+    fs = filter_scratch(nblk, most)  # row j: block j's filters
     for j in numba.prange(nblk):  # the slack-bound test, then the screen it asks for, by
         b0 = (j * sb) % nblk * SLOT_BLOCK  # blocks of slots spread over the threads
         for k in range(b0, min(nf, b0 + SLOT_BLOCK)):
@@ -613,5 +627,8 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             if c > 0:
                 acted[perm[k]] = _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx,
                                               ugy, barrier, vmax, cur, stride, comp,
-                                              speed_ref, heading_ref)
+                                              speed_ref, heading_ref,
+                                              (fs[0][j], fs[1][j], fs[2][j], fs[3][j],
+                                               fs[4][j], fs[5][j], fs[6][j], fs[7][j],
+                                               fs[8][j]))
     return screened, screened_near
