@@ -176,14 +176,18 @@ def test_barrier_dykstra_is_the_projection_on_two_half_planes():
     assert np.linalg.norm(out[0] - best) < 0.01
 
 
-def _dykstra_all_passes(v, rows, iterations):
-    """Dykstra's cyclic projection, every pass run (plain Python floats: IEEE doubles)."""
+def _dykstra_all_passes(v, rows, iterations, on=None):
+    """Dykstra's cyclic projection over the rows that are ``on``, every pass run and every
+    row visited (plain Python floats: IEEE doubles)."""
+    on = [True] * len(rows) if on is None else on
     vx, vy = float(v[0]), float(v[1])
-    if all(nx * vx + ny * vy >= b for nx, ny, b in rows):
+    if all(nx * vx + ny * vy >= b for (nx, ny, b), o in zip(rows, on) if o):
         return vx, vy
     corr = [[0.0, 0.0] for _ in rows]
     for _ in range(iterations):
         for e, (nx, ny, b) in enumerate(rows):
+            if not on[e]:
+                continue
             yx, yy = vx + corr[e][0], vy + corr[e][1]
             s = nx * yx + ny * yy - b
             px, py = (yx - s * nx, yy - s * ny) if s < 0.0 else (yx, yy)
@@ -192,19 +196,24 @@ def _dykstra_all_passes(v, rows, iterations):
     return vx, vy
 
 
-@settings(max_examples=60, deadline=None)
-@given(angles=st.lists(st.floats(-math.pi, math.pi), min_size=1, max_size=6),
-       offsets=st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6),
+@settings(max_examples=120, deadline=None)
+@given(angles=st.lists(st.floats(-math.pi, math.pi), min_size=1, max_size=20),
+       offsets=st.lists(st.floats(-1.0, 3.0), min_size=20, max_size=20),
+       on=st.lists(st.booleans(), min_size=20, max_size=20),
        v=st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0)),
        iterations=st.integers(1, 30))
-def test_dykstra_stops_early_only_at_a_fixed_point(angles, offsets, v, iterations):
-    """project() leaves out passes only once a pass changed nothing: its result is that of
-    every pass run, bit for bit (one, two, up to six half-planes)."""
+def test_dykstra_stops_early_only_at_a_fixed_point(angles, offsets, on, v, iterations):
+    """project() leaves out passes only once a pass changed nothing, and within a pass the
+    half-planes that hold with no correction (nothing to do): its result is that of every
+    pass run over every half-plane, bit for bit (one to twenty half-planes, most of them
+    slack, some off, as a filter's candidates are)."""
+    on = on[:len(angles)]
+    on[0] = True
     rows = [(math.cos(a), math.sin(a), b) for a, b in zip(angles, offsets)]
-    cn = np.array([[nx, ny, b, 1.0] for nx, ny, b in rows])
+    cn = np.array([[nx, ny, b, float(o)] for (nx, ny, b), o in zip(rows, on)])
     corr = np.zeros((len(rows), 2))
     got = barrier.project(v[0], v[1], 0, len(rows), cn, corr, iterations)[:2]
-    assert got == _dykstra_all_passes(v, rows, iterations)
+    assert got == _dykstra_all_passes(v, rows, iterations, on)
 
 
 def test_barrier_takes_all_the_responsibility_against_a_lost_vehicle():

@@ -312,7 +312,9 @@ def violated(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx
 def project(vx, vy, lo, hi, cn, corr, iterations):
     """Dykstra's projection of (vx, vy) on {v : n_e . v >= b_e, e in [lo, hi) on}; unchanged
     (and False) if inside. ``iterations`` passes, fewer when a pass leaves the iterate and
-    every correction as they were, bit for bit: every later pass would repeat it."""
+    every correction as they were, bit for bit: every later pass would repeat it. Within a
+    pass, a half-plane that holds with no correction is passed over (its step would leave
+    everything as it is): most of a vehicle's half-planes are slack."""
     inside = True
     for e in range(lo, hi):
         if cn[e, 3] != 0.0 and cn[e, 0] * vx + cn[e, 1] * vy < cn[e, 2]:
@@ -329,18 +331,25 @@ def project(vx, vy, lo, hi, cn, corr, iterations):
             if cn[e, 3] == 0.0:
                 continue
             # y = x + correction; project y on the half-plane; new correction = y - P(y)
-            yx = vx + corr[e, 0]
-            yy = vy + corr[e, 1]
+            ox = corr[e, 0]
+            oy = corr[e, 1]
+            yx = vx + ox
+            yy = vy + oy
             s = cn[e, 0] * yx + cn[e, 1] * yy - cn[e, 2]
-            if s < 0.0:
-                px = yx - s * cn[e, 0]
-                py = yy - s * cn[e, 1]
-            else:
-                px = yx
-                py = yy
+            if not s < 0.0:  # y inside (or NaN): P(y) = y, the new correction 0
+                if ox == 0.0 and oy == 0.0:
+                    continue  # ... and so was the old one (never -0.0): nothing changes
+                corr[e, 0] = 0.0
+                corr[e, 1] = 0.0
+                vx = yx
+                vy = yy
+                moved = True
+                continue
+            px = yx - s * cn[e, 0]
+            py = yy - s * cn[e, 1]
             qx = yx - px
             qy = yy - py
-            moved |= (qx != corr[e, 0]) | (qy != corr[e, 1]) | (px != vx) | (py != vy)
+            moved |= (qx != ox) | (qy != oy) | (px != vx) | (py != vy)
             corr[e, 0] = qx
             corr[e, 1] = qy
             vx = px
