@@ -57,7 +57,7 @@ def workspace(n: int, comm_state=None):
     bounds (N,) int64, the slot state before a new list (N, 4), the last step's reach and
     W (:func:`slots_reach`) (2,), how many near candidates (N,) int64, and the bounds, near
     candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
-    int64))."""
+    int64), and the references as ground velocities by slot (N, 2))."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
@@ -67,7 +67,7 @@ def workspace(n: int, comm_state=None):
             np.empty((2, 0)), np.empty(n, np.int64), np.full(n, -np.inf),
             np.zeros((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.zeros(n, np.int64),
             np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
-            np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64))
+            np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.empty((n, 2)))
 
 
 @numba.njit(cache=True)
@@ -279,9 +279,11 @@ def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
 
 
 @numba.njit(cache=True, inline="always")
-def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c):
-    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``; returns the
-    largest spread (0 unless ``kept``).
+def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, rvs):
+    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``, and the
+    references as ground velocities (``rv`` (2, N) by vehicle) by slot into ``rvs``
+    (slots, 2): the slack-bound test then reads nothing by vehicle. Returns the largest
+    spread (0 unless ``kept``).
 
     When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
     spread s_k = |dq_k - c_q| + lag |dv_k - c_v| goes into ``spread``, with q = x + lag v the
@@ -308,6 +310,8 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c):
         st[k, 2] = u
         st[k, 3] = v
         acts[k] = active[i]
+        rvs[k, 0] = rv[0, i]
+        rvs[k, 1] = rv[1, i]
     return big
 
 
@@ -494,13 +498,13 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
     vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``, the active ones
     before ``pmid[k]``), when :func:`slots_cover` holds: no candidate list of its own.
-    Measured positions, velocities and activity are gathered by slot for the screen
-    (:func:`~usvswarm.sensing.barrier.screen_slots_bound`); a vehicle it flags is filtered
-    exactly on its own candidates, as :func:`barrier_stage` would. ``ref_vel`` (2, N):
-    the references as ground velocities if the guidance gave them for these references
-    (``ref_vel`` of :func:`~usvswarm.guidance.step.guidance_step_neighbours`), else (2, 0):
-    made here from speed and heading. ``ws``: the engine's work space (:func:`workspace`),
-    whose scratch arrays it uses. Returns how many slots were screened in full and how
+    Measured positions, velocities, activity and the references are gathered by slot for
+    the screen (:func:`~usvswarm.sensing.barrier.screen_slots_bound`); a vehicle it flags
+    is filtered exactly on its own candidates, as :func:`barrier_stage` would. ``ref_vel``
+    (2, N): the references as ground velocities if the guidance gave them for these
+    references (``ref_vel`` of :func:`~usvswarm.guidance.step.guidance_step_neighbours`),
+    else (2, 0): made here from speed and heading. ``ws``: the engine's work space
+    (:func:`workspace`), whose scratch arrays it uses. Returns how many slots were screened in full and how
     many on their near candidates only.
 
     **Slack bounds** (they save screens and change no result). A screened slot whose
@@ -557,7 +561,8 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     moved = moved and finite
     if moved:
         moved = _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c)
-    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c)
+    rvs = ws[25]  # the references as ground velocities by slot
+    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, rvs)
     if moved:  # the spreads against the old slots (_carry_bounds)
         for k in numba.prange(nf):
             big = max(big, spread[k])
@@ -581,23 +586,34 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     for k in range(nf):  # an integer max: vectorises
         most = max(most, pend[k] - ptr[k])
     fs = filter_scratch(nblk, most)  # row j: block j's filters
-    for j in numba.prange(nblk):  # the slack-bound test, then the screen it asks for, by
-        b0 = (j * sb) % nblk * SLOT_BLOCK  # blocks of slots spread over the threads
+    todo = np.empty((nblk, SLOT_BLOCK), np.int32)  # row j: the slots block j screens
+    for j in numba.prange(nblk):  # by blocks of slots spread over the threads: the
+        b0 = (j * sb) % nblk * SLOT_BLOCK  # slack-bound test of the block's slots (no
+        cnt = 0                            # branch), then the screens it asks for
         for k in range(b0, min(nf, b0 + SLOT_BLOCK)):
             drop = fall * (spread[k] + big) + 1e-12
             b = bound[k] - drop if kept else -np.inf
             f = far[k] - drop if kept else -np.inf
-            rvx = rv[0, perm[k]]
-            rvy = rv[1, perm[k]]
+            rvx = rvs[k, 0]
+            rvy = rvs[k, 1]
             ex = rvx - ugx
             ey = rvy - ugy
             e2 = ex * ex + ey * ey
             a = acts[k]
             within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
-            if within or not a:
-                bound[k] = b if within else -np.inf
-                far[k] = f if within else -np.inf
-                continue
+            skip = within | (not a)
+            todo[j, cnt] = k
+            cnt += not skip
+            bound[k] = b if within else -np.inf  # a screened slot's is set below
+            far[k] = f if within or not skip else -np.inf  # ... which reads this f
+        for t in range(cnt):
+            k = todo[j, t]
+            f = far[k]
+            rvx = rvs[k, 0]
+            rvy = rvs[k, 1]
+            ex = rvx - ugx
+            ey = rvy - ugy
+            e2 = ex * ex + ey * ey
             lo = ptr[k]
             hi = pend[k]
             if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
