@@ -504,8 +504,8 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     (2, N): the references as ground velocities if the guidance gave them for these
     references (``ref_vel`` of :func:`~usvswarm.guidance.step.guidance_step_neighbours`),
     else (2, 0): made here from speed and heading. ``ws``: the engine's work space
-    (:func:`workspace`), whose scratch arrays it uses. Returns how many slots were screened in full and how
-    many on their near candidates only.
+    (:func:`workspace`), whose scratch arrays it uses. Returns how many slots were
+    screened in full and how many on their near candidates only.
 
     **Slack bounds** (they save screens and change no result). A screened slot whose
     candidates are all active keeps K_k = min_j kappa_kj over its candidates
