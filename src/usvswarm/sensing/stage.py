@@ -486,6 +486,14 @@ def block_stride(nblk):
         s += 1
 
 
+@numba.njit(cache=True, inline="always")
+def _dev2(vx, vy, ugx, ugy):
+    """|v - u^g|^2 of a reference v: what the slack bounds are tested against."""
+    ex = vx - ugx
+    ey = vy - ugy
+    return ex * ex + ey * ey
+
+
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
 NEAR_BAND_M = 4.0
@@ -594,11 +602,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             drop = fall * (spread[k] + big) + 1e-12
             b = bound[k] - drop if kept else -np.inf
             f = far[k] - drop if kept else -np.inf
-            rvx = rvs[k, 0]
-            rvy = rvs[k, 1]
-            ex = rvx - ugx
-            ey = rvy - ugy
-            e2 = ex * ex + ey * ey
+            e2 = _dev2(rvs[k, 0], rvs[k, 1], ugx, ugy)
             a = acts[k]
             within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
             skip = within | (not a)
@@ -611,9 +615,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             f = far[k]
             rvx = rvs[k, 0]
             rvy = rvs[k, 1]
-            ex = rvx - ugx
-            ey = rvy - ugy
-            e2 = ex * ex + ey * ey
+            e2 = _dev2(rvx, rvy, ugx, ugy)
             lo = ptr[k]
             hi = pend[k]
             if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
