@@ -69,3 +69,40 @@ def test_worker_killed_mid_sweep_is_rescheduled(tmp_path):
     killed_pid = int(marker.read_text())
     assert set(df.pid) - {killed_pid} and killed_pid not in set(df[df.n_vehicles == 3].pid)
     assert len(log.read_text().splitlines()) >= 11
+
+
+@dataclasses.dataclass(frozen=True)
+class FastRun:
+    """Fake run: returns at once."""
+
+    def __call__(self, sc) -> dict:
+        return {"arrived": True, "collisions": 0, "groundings": 0,
+                "n_vehicles": sc.initial.n_vehicles, "min_separation_m": 4.0,
+                "min_shore_distance_m": 50.0, "centroid_xte_rms_m": 0.5}
+
+
+def test_a_sweep_quiets_its_own_cluster_before_closing_it(tmp_path, monkeypatch):
+    """The cluster a sweep starts has distributed's loggers turned to CRITICAL on every
+    worker just before it closes (the heartbeat that races the shutdown would print a
+    traceback after a sweep that went well, dask/distributed#7192)."""
+    import logging
+
+    from usvswarm.sweep import runner
+
+    marks = tmp_path / "quieted"
+    marks.mkdir()
+
+    def quiet_and_mark():
+        runner_quiet()
+        level = logging.getLogger("distributed").level
+        (marks / f"{os.getpid()}").write_text(str(level))
+
+    runner_quiet = runner._quiet_shutdown
+    monkeypatch.setattr(runner, "_quiet_shutdown", quiet_and_mark)
+    (tmp_path / "tiny.toml").write_text(TINY)
+    spec = parse_sweep('name = "quiet"\nbase = "tiny.toml"\nseeds = 1\n'
+                       "[axes]\nn_vehicles = [1, 2]\n", "quiet.toml", str(tmp_path))
+    res = run_sweep(spec, tmp_path / "out", workers=2, summary=False, run_fn=FastRun())
+    assert (res.n_runs, res.n_ok) == (2, 2)
+    levels = [int(p.read_text()) for p in marks.iterdir()]
+    assert len(levels) == 2 and all(lv == logging.CRITICAL for lv in levels)

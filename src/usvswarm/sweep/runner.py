@@ -86,6 +86,17 @@ def local_cluster(n_workers: int | None = None):
                             silence_logs=logging.ERROR, env=env)
 
 
+def _quiet_shutdown() -> None:
+    """Run on every worker of a cluster the sweep started, just before it closes: the
+    loggers of distributed (and tornado's callbacks) to CRITICAL, so that a worker heartbeat
+    racing the scheduler's shutdown prints no traceback after a sweep that went well
+    (dask/distributed#7192). Errors while the sweep runs are logged as before."""
+    import logging
+
+    for name in ("distributed", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
 def _progress_bar(total: int, initial: int, enabled: bool, name: str):
     if not enabled:
         return None
@@ -243,6 +254,11 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
     finally:
         if bar is not None:
             bar.close()
+        if own_cluster is not None:
+            try:
+                own_client.run(_quiet_shutdown)
+            except Exception:  # noqa: BLE001 - a cluster already gone needs no quieting
+                pass
         if own_client is not None:
             own_client.close()
         if own_cluster is not None:
