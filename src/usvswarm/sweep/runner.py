@@ -256,7 +256,7 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
             bar.close()
         if own_cluster is not None:
             try:
-                own_client.run(_quiet_shutdown)
+                own_client.run(_quiet_shutdown, on_error="ignore")
             except Exception:  # noqa: BLE001 - a cluster already gone needs no quieting
                 pass
         if own_client is not None:
