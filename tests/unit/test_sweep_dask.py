@@ -23,6 +23,12 @@ model = "kinematic"
 """, name="tiny")
 
 
+def _fake_metrics(n: int) -> dict:
+    """The metrics of a fake run of n vehicles that arrived safely."""
+    return {"arrived": True, "collisions": 0, "groundings": 0, "n_vehicles": n,
+            "min_separation_m": 4.0, "min_shore_distance_m": 50.0, "centroid_xte_rms_m": 0.5}
+
+
 @dataclasses.dataclass(frozen=True)
 class SlowRunKillingOnce:
     """Fake run: sleeps; the run with ``kill_n`` vehicles and ``kill_seed`` SIGKILLs its worker
@@ -42,9 +48,7 @@ class SlowRunKillingOnce:
         if n == self.kill_n and sc.sim.seed == self.kill_seed and not os.path.exists(self.marker):
             Path(self.marker).write_text(str(os.getpid()))
             os.kill(os.getpid(), signal.SIGKILL)
-        return {"arrived": True, "collisions": 0, "groundings": 0, "n_vehicles": n,
-                "min_separation_m": 4.0, "min_shore_distance_m": 50.0,
-                "centroid_xte_rms_m": 0.5, "pid": os.getpid()}
+        return {**_fake_metrics(n), "pid": os.getpid()}
 
 
 def test_worker_killed_mid_sweep_is_rescheduled(tmp_path):
@@ -76,9 +80,7 @@ class FastRun:
     """Fake run: returns at once."""
 
     def __call__(self, sc) -> dict:
-        return {"arrived": True, "collisions": 0, "groundings": 0,
-                "n_vehicles": sc.initial.n_vehicles, "min_separation_m": 4.0,
-                "min_shore_distance_m": 50.0, "centroid_xte_rms_m": 0.5}
+        return _fake_metrics(sc.initial.n_vehicles)
 
 
 def test_a_sweep_quiets_its_own_cluster_before_closing_it(tmp_path, monkeypatch):
@@ -92,12 +94,13 @@ def test_a_sweep_quiets_its_own_cluster_before_closing_it(tmp_path, monkeypatch)
     marks = tmp_path / "quieted"
     marks.mkdir()
 
+    runner_quiet = runner._quiet_shutdown
+
     def quiet_and_mark():
         runner_quiet()
         level = logging.getLogger("distributed").level
         (marks / f"{os.getpid()}").write_text(str(level))
 
-    runner_quiet = runner._quiet_shutdown
     monkeypatch.setattr(runner, "_quiet_shutdown", quiet_and_mark)
     (tmp_path / "tiny.toml").write_text(TINY)
     spec = parse_sweep('name = "quiet"\nbase = "tiny.toml"\nseeds = 1\n'

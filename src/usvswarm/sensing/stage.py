@@ -609,7 +609,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             todo[j, cnt] = k
             cnt += not skip
             bound[k] = b if within else -np.inf  # a screened slot's is set below
-            far[k] = f if within or not skip else -np.inf  # ... which reads this f
+            far[k] = f if a else -np.inf  # ... which reads this f
         for t in range(cnt):
             k = todo[j, t]
             f = far[k]
