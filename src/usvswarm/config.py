@@ -133,8 +133,10 @@ def from_dict(cls, data: dict, *, where: str = "", prefix: str = ""):
     try:
         return cls(**kwargs)
     except (ScenarioError, TypeError, ValueError) as exc:
-        # the dataclass's own check knows the value, not where it came from: add that
-        raise ScenarioError(f"{where}{prefix.rstrip('.') or '<root>'}: {exc}") from None
+        # the dataclass's own check knows the value, not where it came from: add that (at
+        # the root, a check across sections names its keys itself)
+        label = prefix.rstrip(".")
+        raise ScenarioError(f"{where}{label + ': ' if label else ''}{exc}") from None
 
 
 def to_dict(obj) -> dict:

@@ -21,7 +21,7 @@ from usvswarm.errors import ScenarioError
 from usvswarm.params.guidance import SwarmParams, VirtualTargetParams
 from usvswarm.params.planning import SAFETY_M_DEFAULT
 from usvswarm.params.reference import ReferenceParams
-from usvswarm.params.sensing import SensingParams
+from usvswarm.params.sensing import SafetyLaw, SensingParams
 from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation, SimConfig
 from usvswarm.params.traffic import TrafficSection
 from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
@@ -240,6 +240,10 @@ class Scenario:
     base_dir: str = field(default=".", compare=False, metadata={"toml": False})
 
     def __post_init__(self):
+        if self.swarm.safety is SafetyLaw.BARRIER:
+            self.swarm.barrier.check_step(self.sim.dt_s, "swarm.barrier.gain_1ps", "sim.dt_s")
+        self.vehicle.reference.check_step(self.sim.dt_s, "vehicle.reference.omega_radps",
+                                          "sim.dt_s")
         if self.sim.gps_noise_m > 0 and self.sensing.gnss_noise_m > 0:
             raise ScenarioError(
                 "give the GNSS error once: [sensing] gnss_noise_m (sim.gps_noise_m is its "

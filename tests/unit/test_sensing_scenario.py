@@ -120,6 +120,13 @@ def test_defaults_are_ideal_sensing_with_the_barrier_and_shaping():
     ("[vehicle.reference]\nzeta = 0.0", ["vehicle.reference", "zeta"]),
     ("[vehicle.reference]\nrate_fraction = 2.0", ["vehicle.reference", "rate_fraction"]),
     ("[sim]\ngps_noise_m = 1.0\n[sensing]\ngnss_noise_m = 1.0", ["gnss_noise_m", "gps_noise_m"]),
+    # found by fuzzing: accepted, and then the filter could not do what it was asked
+    ("[swarm.barrier]\ngain_1ps = 20.0", ["swarm.barrier.gain_1ps x sim.dt_s", "= 2"]),
+    ("[swarm.barrier]\ngain_1ps = 5.0\n[sim]\ndt_s = 0.5",
+     ["swarm.barrier.gain_1ps x sim.dt_s", "5 /s x 0.5 s = 2.5"]),
+    ("[vehicle.reference]\nomega_radps = 1e300", ["vehicle.reference.omega_radps x sim.dt_s"]),
+    ("[swarm.barrier]\ncollision_m = 20.0", ["swarm.barrier", "collision_m", "range_m = 15.0"]),
+    ("[swarm.barrier]\nlag_s = 1e300", ["swarm.barrier", "lag_s", "below 60 s"]),
 ])
 def test_bad_values_are_one_line_cli_errors_naming_the_key(tmp_path, capsys, text, needles):
     from usvswarm import cli
@@ -131,6 +138,46 @@ def test_bad_values_are_one_line_cli_errors_naming_the_key(tmp_path, capsys, tex
     for n in needles:
         assert n in err[0], err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_step_limits_apply_only_where_they_bind(tmp_path):
+    """gain x dt and omega x dt are checked against the law and the shaping in use: the
+    paper's law ignores [swarm.barrier], disabled shaping its omega; at exactly 1 both run."""
+    for text in ("[swarm]\nsafety = 'paper'\n[swarm.barrier]\ngain_1ps = 20.0",
+                 "[vehicle.reference]\nenabled = false\nomega_radps = 20.0",
+                 "[swarm.barrier]\ngain_1ps = 10.0\n[vehicle.reference]\nomega_radps = 10.0"):
+        load_scenario(_file(tmp_path, text))
+
+
+def test_simulate_checks_the_step_limits_too():
+    """The library checks the same limits (a typed ScenarioError, before any step)."""
+    from usvswarm.errors import ScenarioError
+    from usvswarm.planning.paths import SplinePath
+    from usvswarm.sim.engine import SimConfig, simulate
+
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [200.0, 0.0], [400.0, 50.0]]))
+    pos = np.array([[0.0, -5.0], [0.0, 5.0]])
+    run = dict(vehicle="kinematic", config=SimConfig(t_max_s=1.0, dt_s=0.1))
+    with pytest.raises(ScenarioError, match=r"gain_1ps x dt_s must be <= 1.*= 2"):
+        simulate(path, None, pos, np.zeros(2), barrier=BarrierParams(gain_1ps=20.0), **run)
+    with pytest.raises(ScenarioError, match=r"omega_radps x dt_s must be <= 1"):
+        simulate(path, None, pos, np.zeros(2), reference=ReferenceParams(omega_radps=20.0),
+                 **run)
+    simulate(path, None, pos, np.zeros(2), barrier=BarrierParams(gain_1ps=10.0),
+             reference=ReferenceParams(omega_radps=10.0), **run)
+
+
+@pytest.mark.parametrize("kw,needle", [
+    (dict(collision_m=15.0), "collision_m must be below range_m"),
+    (dict(collision_m=3.0, range_m=2.5), "collision_m must be below range_m"),
+    (dict(lag_s=60.0), "lag_s must be below 60 s"),
+    (dict(lag_s=math.inf), "lag_s"),
+])
+def test_barrier_params_reject_what_the_filter_cannot_do(kw, needle):
+    from usvswarm.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=needle):
+        BarrierParams(**kw)
 
 
 # -- the two laws -----------------------------------------------------------------------------

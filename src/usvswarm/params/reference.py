@@ -27,7 +27,8 @@ class ReferenceParams:
     cycle at N = 10 with the Otter).
 
     enabled: shape the references (false: the raw references of Eqs. 11-16).
-    omega_radps: natural frequency of the heading model (rad/s).
+    omega_radps: natural frequency of the heading model (rad/s); omega x sim.dt_s <= 1
+        (:meth:`check_step`).
     zeta: its relative damping (-), 1 = critically damped.
     rate_fraction: the reference yaw rate limit as a fraction of the vehicle's
         ``max_yaw_rate_radps`` (-).
@@ -57,6 +58,18 @@ class ReferenceParams:
         if self.rate_fraction > 1.0:
             raise ScenarioError(
                 f"ReferenceParams.rate_fraction must be <= 1, got {self.rate_fraction!r}")
+
+    def check_step(self, dt_s: float, key: str = "ReferenceParams.omega_radps",
+                   dt_key: str = "dt_s") -> None:
+        """Raise :class:`ScenarioError` (naming ``key`` and ``dt_key``) unless omega x dt
+        <= 1 (shaping on): the heading model is integrated with the simulation step, which
+        must resolve its natural period (a larger omega x dt only chatters between the
+        limits, and past ~1e150 rad/s omega^2 overflows to a non-finite state)."""
+        if self.enabled and not self.omega_radps * dt_s <= 1.0:
+            raise ScenarioError(
+                f"{key} x {dt_key} must be <= 1 (the reference model is integrated with "
+                f"the simulation step), got {self.omega_radps:g} rad/s x "
+                f"{dt_s:g} s = {self.omega_radps * dt_s:g}")
 
     def as_array(self, max_yaw_rate_radps: float, lead_s: float = 0.0) -> np.ndarray:
         """float64 (RF_NPARAMS,) for the kernel (indices ``RF_*``)."""

@@ -133,6 +133,10 @@ class SensingParams:
 (BR_COLLISION, BR_GAIN, BR_Z, BR_LAG, BR_RANGE, BR_ITER, BR_DV, BR_SIGMA, BR_NPARAMS) = range(9)
 
 
+#: the longest vehicle response time the filter takes (s; as ReferenceParams.predict_s)
+LAG_MAX_S = 60.0
+
+
 @dataclass(frozen=True)
 class BarrierParams:
     """``[swarm.barrier]``: the safety filter of ``safety = "barrier"``.
@@ -144,7 +148,8 @@ class BarrierParams:
     half-half with a neighbour that also runs the filter, taken whole against a lost one.
 
     collision_m: the true separation to keep, m (the metrics' collision distance, 2 m).
-    gain_1ps: barrier gain gamma (1/s): how fast the pair may close on the margin.
+    gain_1ps: barrier gain gamma (1/s): how fast the pair may close on the margin; gain x
+        sim.dt_s <= 1 (:meth:`check_step`).
     confidence_z: the margin holds the pair's position uncertainty at this many standard
         deviations along the line of sight. 5 (one-sided tail 2.9e-7), not 3: the margin
         must hold for the whole run and every close pair, not at one instant. A correlated
@@ -156,11 +161,12 @@ class BarrierParams:
         error at 3.5-4.5 sigma while the filter saw the pair at 6-7 m (outside its margin).
         Ideal sensing (sigma = 0) is unaffected; with the relative sensor sigma is its
         range error (0.1 m: +0.2 m of margin).
-    lag_s: the vehicle's velocity response time (s): positions are predicted lag_s ahead
-        and the margin grows by closing speed x lag_s (the reference is reached late).
+    lag_s: the vehicle's velocity response time (s, below ``LAG_MAX_S``): positions are
+        predicted lag_s ahead and the margin grows by closing speed x lag_s (the reference
+        is reached late).
     range_m: neighbours farther than this (perceived, plus z sigma) are ignored by the
-        filter, m: beyond collision_m + lag x 2 v_max + 2 v_max / gain a constraint cannot
-        bind at the paper's speeds (2 + 6 + 6 m).
+        filter, m (more than collision_m): beyond collision_m + lag x 2 v_max + 2 v_max /
+        gain a constraint cannot bind at the paper's speeds (2 + 6 + 6 m).
     iterations: passes of the cyclic projection (Dykstra) over the active constraints.
     velocity_uncertainty_mps: how much a neighbour's velocity may have changed since its
         state was heard (m/s): the margin grows by this times the state's age when it is
@@ -186,6 +192,27 @@ class BarrierParams:
         it = self.iterations
         if isinstance(it, bool) or not isinstance(it, int) or not 1 <= it <= 100:
             raise ScenarioError(f"{c}.iterations must be an int in [1, 100], got {it!r}")
+        if not self.lag_s < LAG_MAX_S:
+            raise ScenarioError(f"{c}.lag_s must be below {LAG_MAX_S:g} s (a vehicle's "
+                                f"velocity response time), got {self.lag_s!r}")
+        if not self.collision_m < self.range_m:
+            raise ScenarioError(
+                f"{c}.collision_m must be below range_m (the filter ignores neighbours "
+                f"farther than range_m, so it cannot keep them collision_m apart), got "
+                f"collision_m = {self.collision_m!r}, range_m = {self.range_m!r}")
+
+    def check_step(self, dt_s: float, key: str = "BarrierParams.gain_1ps",
+                   dt_key: str = "dt_s") -> None:
+        """Raise :class:`ScenarioError` (naming ``key`` and ``dt_key``) unless gain x dt <= 1:
+        only then does the constraint dh/dt >= -gain h hold from one step of dt to the
+        next (in discrete time h_{k+1} >= (1 - gain dt) h_k; a larger gain lets a pair
+        overshoot its margin within a step). Seen: 12 Otters 4 m apart under 1 m GNSS
+        error, gain 20 /s at dt 0.1 s let a pair close to 0.84 m; 0.5 and 5 /s kept 3.8 m."""
+        if not self.gain_1ps * dt_s <= 1.0:
+            raise ScenarioError(
+                f"{key} x {dt_key} must be <= 1 (the barrier holds between steps only "
+                f"then), got {self.gain_1ps:g} /s x {dt_s:g} s = "
+                f"{self.gain_1ps * dt_s:g}")
 
     def as_array(self, sigma_rel_m: float = 0.0) -> np.ndarray:
         """float64 (BR_NPARAMS,): indices ``BR_*``; ``sigma_rel_m`` is the std of a pair's

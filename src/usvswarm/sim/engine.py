@@ -281,6 +281,10 @@ def simulate(
             raise SimulationError(f"vehicle loss: vehicle {v} does not exist (N = {n})")
         loss_t[int(v)] = float(t_s)
     dt = float(config.dt_s)
+    if barrier is not None:
+        barrier.check_step(dt)
+    if reference is not None:
+        reference.check_step(dt)
     n_total = int(math.ceil(config.t_max_s / dt - 1e-9))
     if n_total > MAX_STEPS:
         raise SimulationError(
