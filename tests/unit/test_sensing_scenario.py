@@ -262,6 +262,11 @@ def test_sweep_file_safety_and_reference_axes():
     ("[sample]\nruns = 2\n[ranges]\nsafety = {choices = ['x']}", "ranges.safety.choices"),
     ("[sample]\nruns = 2\n[ranges]\nsafety = {choices = ['paper']}\n[axes]\nsafety = ['paper']",
      "ranges.safety: also in [axes]"),
+    # found by fuzzing: numpy's MemoryError ("internal error", exit 1) when drawing the points
+    ("[sample]\nruns = 10000000000\n[ranges]\nlatency_s = [0.0, 1.0]",
+     "the sweep has 1e+10 runs (10000000000 points x the [axes] product x 1 seeds), more "
+     "than the 1e+06 one sweep may plan"),
+    ("seeds = 600000\n[axes]\nn_vehicles = [3, 4]", "the sweep has 1.2e+06 runs"),
 ])
 def test_bad_sweep_designs_are_one_line_cli_errors(tmp_path, capsys, text, needle):
     from usvswarm import cli

@@ -169,6 +169,11 @@ def sample_points(spec) -> list[dict]:
     return [{name: v[j] for name, v in cols.items()} for j in range(n)]
 
 
+#: most runs one sweep plans (every run's scenario is built before the first starts, some
+#: kB each; at 0.16 s per run on 2 cores a million runs is ~1 day)
+MAX_RUNS = 1_000_000
+
+
 @dataclass(frozen=True)
 class SweepSpec:
     """A parsed sweep file (see :mod:`usvswarm.sweep`)."""
@@ -197,6 +202,11 @@ class SweepSpec:
         if self.sample is None and self.ranges:
             raise ValueError("[ranges] needs [sample] runs = N (how many points to draw)")
         compile_ranges(self.ranges, self.axes, "ranges")
+        if self.n_runs > MAX_RUNS:
+            raise ValueError(
+                f"the sweep has {self.n_runs:.3g} runs ({self.n_points} points x the [axes] "
+                f"product x {self.seeds} seeds), more than the {MAX_RUNS:.0e} one sweep may "
+                "plan: split it into several sweeps")
 
     @property
     def n_points(self) -> int:
