@@ -89,7 +89,7 @@ def _default_out(base: str = "usvswarm-out") -> Path:
 
 # --------------------------------------------------------------------------------------
 def cmd_run(args) -> int:
-    from usvswarm.scenario import load_scenario
+    from usvswarm.scenario import SEED_MAX, load_scenario
 
     sc = load_scenario(args.scenario)
     if args.vehicles is not None:
@@ -97,8 +97,8 @@ def cmd_run(args) -> int:
     if args.seed is not None:
         import dataclasses
 
-        if args.seed < 0:
-            raise CliError(f"--seed {args.seed}: must be a non-negative integer")
+        if not 0 <= args.seed <= SEED_MAX:
+            raise CliError(f"--seed {args.seed}: must be an integer in [0, 2**63 - 1]")
         sc = sc.replace(sim=dataclasses.replace(sc.sim, seed=args.seed))
     return _run_and_report(sc, args)
 

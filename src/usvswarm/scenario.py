@@ -177,6 +177,10 @@ class VehicleLoss:
     t_s: float
 
 
+#: the largest seed (int64: the seed travels as one into the compiled kernels)
+SEED_MAX = 2**63 - 1
+
+
 @dataclass(frozen=True)
 class SimSection:
     """Integration and noise: ``gps_noise_m`` (std per axis) with correlation time
@@ -200,8 +204,8 @@ class SimSection:
                              f"the {MAX_STEPS:.0e} steps one run may take")
         if self.record_dt_s < self.dt_s:
             raise ValueError(f"record_dt_s must be >= dt_s, got {self.record_dt_s!r}")
-        if self.seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not 0 <= self.seed <= SEED_MAX:
+            raise ValueError(f"seed must be an integer in [0, 2**63 - 1], got {self.seed!r}")
         if self.gps_noise_m < 0:
             raise ValueError(f"gps_noise_m must be >= 0, got {self.gps_noise_m!r}")
         if self.gps_noise_tau_s < 0:

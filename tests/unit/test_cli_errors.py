@@ -160,6 +160,8 @@ _SMALL = ('[map]\nsource = "open-water"\nsize_px = [100, 100]\nresolution_m = 2.
     ("[initial]\nspacing_m = 1e300\n", ("initial", "formation spans")),
     ("[sim]\ndt_s = 1e-300\nrecord_dt_s = 1e-300\n", ("sim", "t_max_s / dt_s", "steps")),
     ("[sim]\nseed = 1.5\n", ("sim.seed", "expected an integer")),
+    # found by fuzzing: an OverflowError ("internal error", exit 1) in the compiled kernels
+    ("[sim]\nseed = 99999999999999999999999\n", ("sim", "seed", "2**63 - 1")),
 ])
 def test_absurd_numbers_are_one_line(tmp_path, section, needles):
     res = run_scenario_text(tmp_path, _SMALL + section)
@@ -174,6 +176,11 @@ def test_absurd_open_water_map_is_one_line(tmp_path):
 def test_vehicles_flag_beyond_the_bound(tmp_path):
     res = run_cli("run", "paper-eq1", "--vehicles", str(10**30), "--out", str(tmp_path / "o"))
     assert_one_line_error(res, "--vehicles", "1000000")
+
+
+def test_seed_flag_beyond_int64(tmp_path):
+    res = run_cli("run", "paper-eq1", "--seed", str(2**63), "--out", str(tmp_path / "o"))
+    assert_one_line_error(res, "--seed", str(2**63), "2**63 - 1")
 
 
 def test_huge_t_max_runs_with_memory_of_the_simulated_time(tmp_path):

@@ -187,8 +187,9 @@ class SweepSpec:
     sample: SweepSample | None = None
     ranges: dict[str, object] | None = None
     run: SweepRunSection = field(default_factory=SweepRunSection)
-    base_dir: str = field(default=".", compare=False)
-    source_text: str = field(default="", compare=False, repr=False)
+    #: internal (set by :func:`parse_sweep`, never a key of the sweep file)
+    base_dir: str = field(default=".", compare=False, metadata={"toml": False})
+    source_text: str = field(default="", compare=False, repr=False, metadata={"toml": False})
 
     def __post_init__(self):
         if not self.name.strip():
