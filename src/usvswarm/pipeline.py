@@ -151,19 +151,27 @@ def make_path(waypoints_xy, kind: PathKind, grid: GridMap, safety_m: float, cell
     return path
 
 
+#: samples of the path per pass of :func:`_check_path_on_water` (bounded memory)
+PATH_CHECK_CHUNK = 1_000_000
+
+
 def _check_path_on_water(path, grid: GridMap) -> None:
-    """A reference path that crosses land or leaves the map is a user error, not a run."""
+    """A reference path that crosses land or leaves the map is a user error, not a run.
+    Sampled every half cell, a chunk of samples at a time (a long path on a fine map)."""
     n = max(2, int(np.ceil(path.length / (0.5 * grid.resolution_m))) + 1)
-    s = np.linspace(0.0, path.length, n)
-    xy = np.asarray(path.position(s), float)
-    bad = grid.is_land_xy(xy[:, 0], xy[:, 1])
-    if np.any(bad):
-        k = int(np.argmax(bad))
-        where = "leaves the map" if not grid.contains_xy(xy[k, 0], xy[k, 1]) else "crosses land"
-        raise PlanningError(
-            f"the reference path {where} at x {xy[k, 0]:.1f} m, y {xy[k, 1]:.1f} m "
-            f"(s = {s[k]:.1f} m of {path.length:.1f} m); move the waypoints or raise the safety distance"
-        )
+    step = path.length / (n - 1)
+    for i0 in range(0, n, PATH_CHECK_CHUNK):
+        s = np.minimum(np.arange(i0, min(n, i0 + PATH_CHECK_CHUNK)) * step, path.length)
+        xy = np.asarray(path.position(s), float)
+        bad = grid.is_land_xy(xy[:, 0], xy[:, 1])
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            where = ("leaves the map" if not grid.contains_xy(xy[k, 0], xy[k, 1])
+                     else "crosses land")
+            raise PlanningError(
+                f"the reference path {where} at x {xy[k, 0]:.1f} m, y {xy[k, 1]:.1f} m "
+                f"(s = {s[k]:.1f} m of {path.length:.1f} m); move the waypoints or raise the "
+                "safety distance")
 
 
 def make_plan(

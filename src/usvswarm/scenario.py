@@ -52,6 +52,10 @@ __all__ = [
 ]
 
 
+#: the finest map cell a scenario may ask for (m): finer than any chart or GNSS fix
+MIN_RESOLUTION_M = 0.01
+
+
 @dataclass(frozen=True)
 class MapSection:
     """Where the land mask comes from.
@@ -68,8 +72,13 @@ class MapSection:
     draught_m: float | None = None
 
     def __post_init__(self):
-        if self.resolution_m is not None and not self.resolution_m > 0:
-            raise ValueError(f"resolution_m must be > 0, got {self.resolution_m!r}")
+        if self.resolution_m is not None and not (
+                MIN_RESOLUTION_M <= self.resolution_m and self.resolution_m * max(self.size_px)
+                <= MAX_EXTENT_M):
+            raise ValueError(
+                f"resolution_m must be >= {MIN_RESOLUTION_M:g} m and resolution_m x size_px at "
+                f"most {MAX_EXTENT_M:.0e} m, got {self.resolution_m!r} (size_px "
+                f"{list(self.size_px)})")
         if min(self.size_px) < 1:
             raise ValueError(f"size_px must be positive, got {self.size_px!r}")
         if self.size_px[0] * self.size_px[1] > MAX_MAP_CELLS:
@@ -122,12 +131,25 @@ class VehicleSection:
     reference: ReferenceParams = field(default_factory=ReferenceParams)
 
 
+#: the fastest current a scenario may set (m/s)
+MAX_CURRENT_MPS = 12.0
+
+
 @dataclass(frozen=True)
 class CurrentSection:
     """Uniform, constant, irrotational sea current (Eq. 2), m/s toward east and north."""
 
     east_mps: float = 0.0
     north_mps: float = 0.0
+
+    def __post_init__(self):
+        for name in ("east_mps", "north_mps"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
+        if not self.speed_mps <= MAX_CURRENT_MPS:
+            raise ValueError(
+                f"the current's speed {self.speed_mps:.3g} m/s is more than {MAX_CURRENT_MPS:g} "
+                "m/s, past the fastest tidal currents (Saltstraumen, ~10 m/s)")
 
     @property
     def vector(self) -> tuple[float, float]:

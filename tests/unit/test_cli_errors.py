@@ -130,6 +130,30 @@ def test_scenario_path_over_land(tmp_path):
     assert_one_line_error(run_scenario_text(tmp_path, text), "crosses land")
 
 
+def test_path_check_finds_land_in_a_later_chunk(monkeypatch):
+    """The path is sampled every half cell a chunk at a time: land past the first chunk is
+    found, at the same place as with one chunk."""
+    import usvswarm.pipeline as pl
+    from usvswarm.errors import PlanningError
+    from usvswarm.maps.grid import GridMap
+    from usvswarm.planning.paths import SplinePath
+
+    land = np.zeros((50, 200), bool)
+    land[:, 170:] = True  # land from x = 170 m (1 m cells)
+    grid = GridMap(land, 1.0)
+    path = SplinePath.from_waypoints(np.array([[5.0, 25.0], [100.0, 25.0], [190.0, 25.0]]))
+    msgs = []
+    for chunk in (pl.PATH_CHECK_CHUNK, 7):
+        monkeypatch.setattr(pl, "PATH_CHECK_CHUNK", chunk)
+        with pytest.raises(PlanningError, match="crosses land") as exc:
+            pl._check_path_on_water(path, grid)
+        msgs.append(str(exc.value))
+    assert msgs[0] == msgs[1] and "x 170" in msgs[0]
+    monkeypatch.setattr(pl, "PATH_CHECK_CHUNK", 7)
+    pl._check_path_on_water(SplinePath.from_waypoints(np.array([[5.0, 25.0], [160.0, 25.0]])),
+                            grid)
+
+
 def test_negative_seed(tmp_path):
     assert_one_line_error(run_scenario_text(tmp_path, "[sim]\nseed = -3\n"), "sim", "seed")
 
@@ -162,9 +186,17 @@ _SMALL = ('[map]\nsource = "open-water"\nsize_px = [100, 100]\nresolution_m = 2.
     ("[sim]\nseed = 1.5\n", ("sim.seed", "expected an integer")),
     # found by fuzzing: an OverflowError ("internal error", exit 1) in the compiled kernels
     ("[sim]\nseed = 99999999999999999999999\n", ("sim", "seed", "2**63 - 1")),
+    # found by fuzzing: numpy's "Maximum allowed size exceeded" ("internal error", exit 1)
+    ("", ("map", "resolution_m must be >= 0.01 m", "1e-300")),
+    # found by fuzzing: the swarm flung to 1e302 m, then the metrics' nearest-point search
+    # looped for ever
+    ("[current]\neast_mps = -1e300\n", ("current", "1e+300 m/s is more than 12 m/s")),
+    ("[current]\nnorth_mps = nan\n", ("current.north_mps", "expected a finite number")),
 ])
 def test_absurd_numbers_are_one_line(tmp_path, section, needles):
-    res = run_scenario_text(tmp_path, _SMALL + section)
+    text = _SMALL + section if section else _SMALL.replace("resolution_m = 2.0",
+                                                           "resolution_m = 1e-300")
+    res = run_scenario_text(tmp_path, text)
     assert_one_line_error(res, "s.toml", *needles)
 
 

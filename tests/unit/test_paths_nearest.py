@@ -136,3 +136,14 @@ def test_nearest_near_centres_of_curvature(name):
     normal = np.stack([-np.sin(psi), np.cos(psi)], axis=1) * np.sign(kap)[:, None]
     for frac in (0.95, 0.99, 0.999):
         _check(path, r + (frac / np.abs(kap))[:, None] * normal)
+
+
+def test_nearest_of_points_no_distance_reaches_terminates():
+    """A point so far that every distance overflows (1e300 m) ends the ring search once
+    every cell is scanned (it looped for ever: found by fuzzing, a 1e300 m/s current flung a
+    swarm there), with an arc length on the path; a finite point nearby keeps its answer."""
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [100.0, 30.0], [200.0, 0.0]]))
+    pts = np.array([[-1e300, 5.0], [1e300, -1e300], [100.0, 40.0]])
+    s, _ = path.nearest(pts)
+    assert np.all((s[:2] >= 0.0) & (s[:2] <= path.length))
+    assert s[2] == path.nearest(pts[2:])[0][0]

@@ -116,8 +116,8 @@ def _seeds(pts, p, s_c, x0, y0, c, nx, ny, start, segs, tol, s1, s2):
                                 best, bw, bj = d2, w, j
                     ix += step
             bound = _unscanned_bound(px, py, x0, y0, c, nx, ny, cx, cy, r)
-            if bound > math.sqrt(best) + tol:
-                break
+            if bound > math.sqrt(best) + tol or bound == np.inf:  # inf: every cell scanned
+                break  # (also when no distance is finite: a point at 1e300 m or NaN)
             r += 1
         s1[k] = s_c[bj] + bw * (s_c[bj + 1] - s_c[bj])
         # another local minimum of the segment distance, away from the best one
