@@ -137,7 +137,8 @@ MAX_CURRENT_MPS = 12.0
 
 @dataclass(frozen=True)
 class CurrentSection:
-    """Uniform, constant, irrotational sea current (Eq. 2), m/s toward east and north."""
+    """Uniform, constant, irrotational sea current (Eq. 2), m/s toward east and north; its
+    speed at most ``MAX_CURRENT_MPS``."""
 
     east_mps: float = 0.0
     north_mps: float = 0.0
