@@ -158,6 +158,22 @@ def test_recorder_grows_with_simulated_time_not_t_max(monkeypatch):
     assert max(sizes) < 4 * n + 10
 
 
+def test_a_record_interval_past_the_run_keeps_its_first_and_last_states():
+    """record_dt_s = 1e300 made the step interval an integer numba could not type ("internal
+    error", found by fuzzing): an interval past the run records t = 0 and the end only."""
+    from usvswarm.sim.engine import SimConfig, simulate
+
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [400.0, 0.0]]))
+    pos, psi = initial_formation(path, 3, Formation.LINE_ABREAST, spacing_m=10.0)
+    runs = [simulate(path, None, pos, psi, vehicle="kinematic",
+                     config=SimConfig(t_max_s=30.0, dt_s=0.1, record_dt_s=r))
+            for r in (0.1, 1e300)]
+    assert runs[1].t[0] == 0.0 and runs[1].t[-1] == runs[0].t[-1] == 30.0
+    assert len(runs[1].t) <= 3
+    for k in (0, -1):
+        assert np.array_equal(runs[1].positions[k], runs[0].positions[k])
+
+
 def test_recorder_growth_that_cannot_fit_names_the_fix(monkeypatch):
     import usvswarm.memory as mem
     import usvswarm.sim.engine as eng

@@ -290,7 +290,8 @@ def simulate(
         raise SimulationError(
             f"t_max_s / dt_s = {config.t_max_s:g} / {dt:g} s is {n_total:.3g} steps, more than "
             f"the {MAX_STEPS:.0e} one run may take")
-    record_every = max(1, int(round(config.record_dt_s / dt)))
+    # at most every n_total steps (a record interval past the run: the first and last states)
+    record_every = max(1, int(round(min(config.record_dt_s / dt, max(n_total, 1)))))
     n_rec_max = n_total // record_every + 3
     # chunks: progress between them; noise drawn per chunk (bounded memory); with ships, the
     # COLREGs decision interval (decisions are taken between chunks)
