@@ -185,7 +185,7 @@ def test_current_errors_name_the_values():
         astar(mask, (0, 0), (3, 3), 1.0, current_en=(0.75, 1.0), speed_mps=1.0)
     with pytest.raises(PlanningError, match="speed_mps=None"):
         astar(mask, (0, 0), (3, 3), 1.0, current_en=(0.1, 0.0))
-    with pytest.raises(PlanningError, match=r"> 0 m/s, got -1"):
+    with pytest.raises(PlanningError, match=r"> 0 and <= 100 m/s, got -1"):
         astar(mask, (0, 0), (3, 3), 1.0, current_en=(0.1, 0.0), speed_mps=-1)
     with pytest.raises(PlanningError, match="finite"):
         astar(mask, (0, 0), (3, 3), 1.0, current_en=(np.nan, 0.0), speed_mps=1.0)
@@ -270,6 +270,28 @@ def test_plan_route_endpoint_on_land_and_off_map(island_map):
         plan_route(g, (-10.0, 5.0), (5.0, 5.0), safety_m=18.0)
     with pytest.raises(PlanningError, match="finite"):
         plan_route(g, (np.nan, 5.0), (5.0, 5.0))
+
+
+def test_endpoint_messages_of_absurd_numbers_stay_short(island_map, recwarn):
+    """Found by fuzzing `usvswarm plan`: a start at 1e300 m printed 300 digits and numpy's
+    cast warning, and suggested the wrong corner; a safety of 1e300 m printed 300 digits."""
+    g = island_map
+    with pytest.raises(BlockedEndpointError) as ei:
+        plan_route(g, (1e300, 5.0), (5.0, 5.0), safety_m=18.0)
+    msg = str(ei.value)
+    assert msg.startswith("start (x 1e+300 m, y 5.0 m) is off the map") and len(msg) < 200
+    nx, _ = map(float, re.search(r"point \(x ([\d.]+) m, y ([\d.]+) m\)", msg).groups())
+    assert nx > 0.5 * g.width * g.resolution_m  # on the east side, where the point is
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+    with pytest.raises(BlockedEndpointError, match=r"safety 1e\+300 m; no admissible cell"):
+        plan_route(g, (5.0, 5.0), (210.0, 210.0), safety_m=1e300)
+
+
+@pytest.mark.parametrize("speed", [1e300, 100.5])
+def test_usv_speed_past_any_craft_is_refused(island_map, speed):
+    with pytest.raises(PlanningError, match="must be > 0 and <= 100 m/s"):
+        plan_route(island_map, (5.0, 5.0), (210.0, 210.0), current_en=(0.1, 0.0),
+                   speed_mps=speed)
 
 
 def test_plan_route_no_admissible_cell_at_all():

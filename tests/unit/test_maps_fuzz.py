@@ -119,3 +119,22 @@ def test_wide_bboxes_are_measured_along_the_parallel(lon):
         coastline.grid_for_bbox(lon[0], 10.0, lon[1], 10.1, 100.0)
     assert coastline.parallel_arc_m(0.0, 360.0) == pytest.approx(40_075_016.7, abs=1.0)
     assert coastline.parallel_arc_m(90.0, 1.0) < 1e-9
+
+
+@pytest.mark.parametrize("res,needles", [
+    # found by fuzzing `usvswarm map`: a 600-digit cell count in the message, an overflow
+    # from the integer, and a 1 x 1 "map"
+    (1e-300, ("2.22e+304 x 1.41e+304 grid", "inf cells", "25,000,000")),
+    (5e-324, ("inf x inf grid",)),
+    (3.0, ("7,416 x 4,700 grid", "34,856,112 cells")),
+    (1e300, ("only 1 x 1 cells", "at least 2 cells a side")),
+])
+def test_resolutions_a_bbox_cannot_take_are_refused_readably(res, needles):
+    with pytest.raises(MapError) as exc:
+        coastline.grid_for_bbox(-1.2, 50.7, -1.0, 50.9, res)
+    msg = str(exc.value)
+    assert len(msg) < 200, msg
+    for n in needles:
+        assert n in msg, msg
+    georef, shape = coastline.grid_for_bbox(-1.2, 50.7, -1.0, 50.9, 7000.0)
+    assert shape == (3, 2)

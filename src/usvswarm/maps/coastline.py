@@ -108,9 +108,19 @@ def grid_for_bbox(
             f"bbox {(w, s, e, n)!r} is {width_m / 1e3:.1f} km x {height_m / 1e3:.1f} km; "
             f"the limit is {MAX_EXTENT_M / 1e3:.0f} km a side"
         )
-    width = max(1, int(round(width_m / res)))
-    height = max(1, int(round(height_m / res)))
+    fw, fh = width_m / res, height_m / res
+    if fw * fh > MAX_CELLS:  # in floats: at 1e-300 m the counts overflow any integer
+        raise MapError(
+            f"a {_count(fh)} x {_count(fw)} grid at {res!r} m has {_count(fw * fh)} cells; the "
+            f"limit is {MAX_CELLS:,}: use a coarser resolution_m or a smaller bbox")
+    width = max(1, round(fw))
+    height = max(1, round(fh))
     check_cells((height, width), res)
+    if min(width, height) < 2:
+        raise MapError(
+            f"bbox {(w, s, e, n)!r} is {width_m / 1e3:.3g} km x {height_m / 1e3:.3g} km, "
+            f"only {width} x {height} cells at {res!r} m: use a finer resolution_m (at least 2 "
+            "cells a side)")
     georef = GeoReference(lat0, lon0, width * res / 2.0, height * res / 2.0)
     return georef, (height, width)
 
@@ -132,13 +142,18 @@ def fmt_bbox(b) -> str:
     return "(" + ", ".join(f"{v:.6f}" for v in b) + ")"
 
 
+def _count(x: float) -> str:
+    """A cell count for a message: 34,874,734, or 2.22e+304 past 1e15 (and inf)."""
+    return f"{x:,.0f}" if x < 1e15 else f"{x:.3g}"
+
+
 def check_cells(shape, resolution_m) -> None:
     """MapError if a grid of ``shape`` cells exceeds ``MAX_CELLS``."""
     cells = int(shape[0]) * int(shape[1])
     if cells > MAX_CELLS:
         raise MapError(
-            f"a {shape[0]} x {shape[1]} grid at {resolution_m!r} m has {cells:,} cells; the "
-            f"limit is {MAX_CELLS:,}: use a coarser resolution_m or a smaller bbox"
+            f"a {shape[0]:,} x {shape[1]:,} grid at {resolution_m!r} m has {cells:,} cells; "
+            f"the limit is {MAX_CELLS:,}: use a coarser resolution_m or a smaller bbox"
         )
 
 

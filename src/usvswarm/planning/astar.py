@@ -335,6 +335,9 @@ def nearest_admissible_xy(grid, traversable, x: float, y: float) -> tuple[float,
     mask = _as_mask(traversable)
     if not mask.any():
         raise NoPathError("no admissible (traversable) cell on the map")
+    # clamped in metres first: a point at 1e300 m has no integer cell
+    x = min(max(float(x), 0.0), grid.width * grid.resolution_m)
+    y = min(max(float(y), 0.0), grid.height * grid.resolution_m)
     r, c = grid.xy_to_cell(x, y)
     r = min(max(r, 0), mask.shape[0] - 1)
     c = min(max(c, 0), mask.shape[1] - 1)
@@ -351,23 +354,35 @@ def _check_endpoint(grid, mask, safety_m, name, xy) -> tuple[int, int]:
         raise PlanningError(f"{name} must be an (x, y) pair in metres, got {xy!r}") from None
     if not (math.isfinite(x) and math.isfinite(y)):
         raise PlanningError(f"{name} must be finite (x, y) metres, got ({x!r}, {y!r})")
-    r, c = grid.xy_to_cell(x, y)
-    where = f"{name} (x {x:.1f} m, y {y:.1f} m; cell row {r}, col {c})"
     if not bool(grid.contains_xy(x, y)):
+        cell = ""
+        if max(abs(x), abs(y)) < 1e15:  # (1e300 m has no integer cell)
+            r, c = grid.xy_to_cell(x, y)
+            cell = f"; cell row {r}, col {c}"
+        where = f"{name} (x {_metres(x)} m, y {_metres(y)} m{cell})"
         xm, ym = grid.width * grid.resolution_m, grid.height * grid.resolution_m
         why = f"is off the map (0-{xm:.1f} m east, 0-{ym:.1f} m north)"
-    elif grid.land[r, c]:
-        why = "is on land"
-    elif not mask[r, c]:
-        why = f"is {grid.clearance_m[r, c]:.1f} m from land, safety {safety_m:.1f} m"
     else:
-        return r, c
+        r, c = grid.xy_to_cell(x, y)
+        where = f"{name} (x {x:.1f} m, y {y:.1f} m; cell row {r}, col {c})"
+        if grid.land[r, c]:
+            why = "is on land"
+        elif not mask[r, c]:
+            why = f"is {grid.clearance_m[r, c]:.1f} m from land, safety {_metres(safety_m)} m"
+        else:
+            return r, c
     try:
         nx, ny = nearest_admissible_xy(grid, mask, x, y)
         hint = f"nearest admissible point (x {nx:.1f} m, y {ny:.1f} m)"
     except NoPathError:
-        hint = f"no admissible cell on the map with safety {safety_m:.1f} m"
+        hint = f"no admissible cell on the map with safety {_metres(safety_m)} m"
     raise BlockedEndpointError(f"{where} {why}; {hint}")
+
+
+def _metres(v: float) -> str:
+    """A distance for a message: 0.1 m resolution, or 3 digits past 1e9 m (1e300 m would
+    print 300 of them)."""
+    return f"{v:.1f}" if abs(v) < 1e9 else f"{v:.3g}"
 
 
 def plan_route(
