@@ -192,6 +192,7 @@ _SMALL = ('[map]\nsource = "open-water"\nsize_px = [100, 100]\nresolution_m = 2.
     # looped for ever
     ("[current]\neast_mps = -1e300\n", ("current", "1e+300 m/s is more than 12 m/s")),
     ("[current]\nnorth_mps = nan\n", ("current.north_mps", "expected a finite number")),
+    ("[guidance]\nspeed_mps = 1e300\n", ("guidance", "speed_mps must be <= 100 m/s")),
 ])
 def test_absurd_numbers_are_one_line(tmp_path, section, needles):
     text = _SMALL + section if section else _SMALL.replace("resolution_m = 2.0",

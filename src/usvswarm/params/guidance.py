@@ -21,6 +21,10 @@ import numpy as np
 from usvswarm.errors import GuidanceError
 from usvswarm.params.sensing import BarrierParams, SafetyLaw
 
+#: the fastest USV speed through water a run or a plan takes (m/s): faster than any surface
+#: craft (1e300 m/s ended in a compile error of the time-cost search)
+USV_SPEED_MAX_MPS = 100.0
+
 # indices of VirtualTargetParams.as_array()
 VT_K_RHO = 0
 VT_K_NU = 1
@@ -99,6 +103,9 @@ class VirtualTargetParams:
     def __post_init__(self):
         for name in ("k_rho", "k_nu", "speed_mps", "sdot_max_factor", "capture_radius_m"):
             _positive("VirtualTargetParams", name, getattr(self, name))
+        if not self.speed_mps <= USV_SPEED_MAX_MPS:
+            raise GuidanceError(f"VirtualTargetParams.speed_mps must be <= {USV_SPEED_MAX_MPS:g} "
+                                f"m/s, got {self.speed_mps!r}")
         p = self.psi_a_rad
         if not (isinstance(p, (int, float)) and 0 < p <= math.pi / 2):
             raise GuidanceError(f"VirtualTargetParams.psi_a_rad must be in (0, pi/2], got {p!r}")

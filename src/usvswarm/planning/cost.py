@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from usvswarm.errors import PlanningError
+from usvswarm.params.guidance import USV_SPEED_MAX_MPS
 from usvswarm.params.planning import SAFETY_M_DEFAULT
 
 __all__ = [
@@ -66,18 +67,13 @@ def traversable_mask(grid, safety_m: float = SAFETY_M_DEFAULT) -> np.ndarray:
     return (~grid.land) & (grid.clearance_m >= safety)
 
 
-#: the fastest USV speed through water the time cost takes (m/s; faster than any surface
-#: craft; 1e300 m/s ended in a compile error of the search)
-MAX_SPEED_MPS = 100.0
-
-
 def check_speed(speed_mps) -> float:
     """Validate the USV speed through water (m/s) and return it as a float."""
     if speed_mps is None:
         raise PlanningError("a current was given but no USV speed through water (speed_mps=None)")
     v = float(speed_mps)
-    if not (math.isfinite(v) and 0 < v <= MAX_SPEED_MPS):
-        raise PlanningError(f"USV speed through water must be > 0 and <= {MAX_SPEED_MPS:g} m/s, "
+    if not (math.isfinite(v) and 0 < v <= USV_SPEED_MAX_MPS):
+        raise PlanningError(f"USV speed through water must be > 0 and <= {USV_SPEED_MAX_MPS:g} m/s, "
                             f"got {speed_mps!r}")
     return v
 
