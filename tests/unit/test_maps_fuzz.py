@@ -126,7 +126,7 @@ def test_wide_bboxes_are_measured_along_the_parallel(lon):
     # from the integer, and a 1 x 1 "map"
     (1e-300, ("2.22e+304 x 1.41e+304 grid", "inf cells", "25,000,000")),
     (5e-324, ("inf x inf grid",)),
-    (3.0, ("7,416 x 4,700 grid", "34,856,112 cells")),
+    (3.0, ("7,416 x 4,700 grid", "34,855,200 cells")),  # the grid it would build
     (1e300, ("only 1 x 1 cells", "at least 2 cells a side")),
 ])
 def test_resolutions_a_bbox_cannot_take_are_refused_readably(res, needles):

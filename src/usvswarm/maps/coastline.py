@@ -108,14 +108,11 @@ def grid_for_bbox(
             f"bbox {(w, s, e, n)!r} is {width_m / 1e3:.1f} km x {height_m / 1e3:.1f} km; "
             f"the limit is {MAX_EXTENT_M / 1e3:.0f} km a side"
         )
-    fw, fh = width_m / res, height_m / res
-    if fw * fh > MAX_CELLS:  # in floats: at 1e-300 m the counts overflow any integer
-        raise MapError(
-            f"a {_count(fh)} x {_count(fw)} grid at {res!r} m has {_count(fw * fh)} cells; the "
-            f"limit is {MAX_CELLS:,}: use a coarser resolution_m or a smaller bbox")
-    width = max(1, round(fw))
-    height = max(1, round(fh))
-    check_cells((height, width), res)
+    # rounded in floats (as round(), half to even): at 1e-300 m the counts are inf
+    fw = max(1.0, float(np.rint(width_m / res)))
+    fh = max(1.0, float(np.rint(height_m / res)))
+    check_cells((fh, fw), res)
+    width, height = int(fw), int(fh)
     if min(width, height) < 2:
         raise MapError(
             f"bbox {(w, s, e, n)!r} is {width_m / 1e3:.3g} km x {height_m / 1e3:.3g} km, "
@@ -148,12 +145,13 @@ def _count(x: float) -> str:
 
 
 def check_cells(shape, resolution_m) -> None:
-    """MapError if a grid of ``shape`` cells exceeds ``MAX_CELLS``."""
-    cells = int(shape[0]) * int(shape[1])
-    if cells > MAX_CELLS:
+    """MapError if a grid of ``shape`` cells exceeds ``MAX_CELLS``. The sides may be floats
+    (a grid asked for at 1e-300 m: 1e304 or inf a side, which no integer format prints)."""
+    h, w = float(shape[0]), float(shape[1])
+    if h * w > MAX_CELLS:
         raise MapError(
-            f"a {shape[0]:,} x {shape[1]:,} grid at {resolution_m!r} m has {cells:,} cells; "
-            f"the limit is {MAX_CELLS:,}: use a coarser resolution_m or a smaller bbox"
+            f"a {_count(h)} x {_count(w)} grid at {resolution_m!r} m has {_count(h * w)} "
+            f"cells; the limit is {MAX_CELLS:,}: use a coarser resolution_m or a smaller bbox"
         )
 
 
