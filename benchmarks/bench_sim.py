@@ -21,6 +21,12 @@ figure (target: at most +25 % at N = 16384).
 
 from __future__ import annotations
 
+import os
+
+# one BLAS thread: OpenBLAS's pool spins on the other cores after each call (a simulation's
+# set-up makes one), which the one-thread CPU times would count; set before numpy loads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import math
 import time

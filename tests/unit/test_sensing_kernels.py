@@ -323,13 +323,15 @@ def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
 
 
 def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, predict_s=0.0,
-                       flip=0.0):
+                       flip=0.0, sprint=0.0):
     """Screens of the filter over 40 steps on the guidance's Verlet list (rebuilt as the
     engine does, on the positions predicted ``predict_s`` ahead, and once more at step 25,
     where a fraction ``flip`` of the vehicles is lost or found again), with the slack bounds
     kept and without: asserts that both give the same references, to the bit, and that a
-    skipped step index makes it screen every active slot again.
-    Returns (screens kept, screens without, near-only screens, screens at step 25)."""
+    skipped step index makes it screen every active slot again. ``sprint`` (m/s^2): vehicle
+    0 accelerates at that rate towards the vehicle nearest to it, the others as ``accel``.
+    Returns (screens kept, screens without, near-only screens, screens at step 25, which
+    vehicles the filter changed at some step)."""
     from usvswarm.guidance.verlet import (
         I_BUILDS,
         I_NF,
@@ -359,6 +361,8 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, p
     screened = [0, 0]
     near = 0  # slots screened on their near candidates only (kept bounds)
     at_build = 0
+    ever = np.zeros(n, bool)
+    target = np.argsort(np.hypot(*(meas - meas[0]).T))[1]
     for step in range(40):
         gpos = meas + predict_s * vel
         if step == 25:
@@ -387,10 +391,13 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, p
                 assert c == int(act.sum()) and c_near == 0  # nothing kept: all screened in full
         assert np.array_equal(out[0][2], out[1][2])
         assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+        ever |= out[0][2]
         meas = meas + dt * vel
         vel = vel + g.normal(0, accel * dt, (n, 2))
+        towards = meas[target] - meas[0]
+        vel[0] += sprint * dt * towards / max(np.hypot(*towards), 1e-9)
     assert screened[0] <= screened[1]
-    return screened[0], screened[1], near, at_build
+    return screened[0], screened[1], near, at_build, ever
 
 
 @settings(max_examples=20, deadline=None)
@@ -419,11 +426,22 @@ def test_a_vehicle_lost_at_a_new_list_is_screened_again(seed):
     _slack_bound_steps(100, seed, 0.2, 0.2, 0.05, 4.0, flip=0.1)
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_slack_bounds_fall_with_a_sprinting_neighbour(seed):
+    """One vehicle of a calm lattice accelerating hard at a neighbour (whose own spread
+    stays small, as the swarm's mean does): the neighbour's bounds fall with the sprinter's
+    spread too, so the neighbour is screened and filtered in time, as when every slot is
+    screened every step."""
+    _, _, _, _, ever = _slack_bound_steps(64, seed, 0.02, 0.02, 0.0, 6.0, lattice=True,
+                                          sprint=2.0)
+    assert ever.sum() >= 2  # the sprinter and the one it heads for
+
+
 def test_slack_bounds_save_screens():
     """A swarm at about the paper's spacing, moving smoothly along its references, is
     screened far less often with the bounds kept: 2 of the 40 steps screen every slot (no
     bounds yet, a gap), and few slots are screened in the others, a new list's step too."""
-    kept, every, _, at_build = _slack_bound_steps(200, 1, 0.05, 0.05, 0.0, 9.0, lattice=True)
+    kept, every, _, at_build, _ = _slack_bound_steps(200, 1, 0.05, 0.05, 0.0, 9.0, lattice=True)
     assert kept < 0.08 * every
     assert at_build < 0.1 * 200
 
@@ -432,7 +450,7 @@ def test_near_screens_change_nothing():
     """A closer lattice with more jitter, where bounds run out: most slots past their bound
     are screened on their near candidates only, with the same references to the bit
     (asserted step by step), and fewer are screened in full (2 steps screen every slot)."""
-    kept, every, near, _ = _slack_bound_steps(200, 1, 0.2, 0.2, 0.0, 6.0, lattice=True)
+    kept, every, near, _, _ = _slack_bound_steps(200, 1, 0.2, 0.2, 0.0, 6.0, lattice=True)
     full_later = kept - near - 2 * 200
     assert near > full_later > 0
 
@@ -472,6 +490,18 @@ def test_barrier_on_the_verlet_list_in_many_blocks(n):
     assert np.unique(blocks[acted]).size == blocks.max() + 1
 
 
+def test_barrier_on_the_verlet_list_past_the_work_space():
+    """A swarm so dense that slots have more candidates than the work space's filter
+    scratch holds (``FILTER_CAP``) is filtered as the CSR list filters it (with scratch of
+    its own), and the same work space then serves a sparse swarm again."""
+    n = stage.SLOT_BLOCK + 40
+    ws = stage.workspace(n)
+    acted = _verlet_equals_csr(n, 5, 0.0, spacing_m=2.0, ws=ws)
+    assert ws[36][0] > stage.FILTER_CAP and acted.any()
+    acted = _verlet_equals_csr(n, 6, 0.0, ws=ws)
+    assert ws[36][0] <= stage.FILTER_CAP and acted.any()
+
+
 @pytest.mark.parametrize("nblk", [*range(1, 40), 64, 257, 1000, 4097])
 def test_block_stride_visits_every_block_once(nblk):
     """Block (j stride) mod nblk over j < nblk is each block exactly once."""
@@ -479,14 +509,15 @@ def test_block_stride_visits_every_block_once(nblk):
     assert sorted((j * s) % nblk for j in range(nblk)) == list(range(nblk))
 
 
-def _verlet_equals_csr(n, seed, predict):
-    """Asserts :func:`test_barrier_on_the_verlet_list_equals_the_csr_list` for one swarm;
+def _verlet_equals_csr(n, seed, predict, spacing_m=6.0, ws=None):
+    """Asserts :func:`test_barrier_on_the_verlet_list_equals_the_csr_list` for one swarm
+    (about ``spacing_m`` apart; ``ws``: the slot filter's work space, a fresh one if None);
     returns which vehicles the filter changed (all False if slots_cover fails)."""
     from usvswarm.guidance.verlet import I_BUILDS, I_NF, neighbour_state, verlet_build
     from usvswarm.params.guidance import SwarmParams
 
     g = np.random.default_rng(seed)
-    side = 6.0 * math.sqrt(n)
+    side = spacing_m * math.sqrt(n)
     meas = g.uniform(0, side, (n, 2))
     vel = g.normal(0, 0.15, (n, 2)) + [0.8, 0.1]
     act = g.uniform(size=n) > 0.1
@@ -508,7 +539,7 @@ def _verlet_equals_csr(n, seed, predict):
             stage.barrier_stage_slots(meas, vel, act, 0.8, 0.1, cur, True, nb[2], nb[3], nb[4],
                                       nb[5], nb[6], nb[9][I_NF], nb[9][I_BUILDS], 0,
                                       stage.slots_reach(meas, vel, 20.0, predict), bp, sw, s, h, rv,
-                                      acted, stage.workspace(n))
+                                      acted, stage.workspace(n) if ws is None else ws)
         else:
             off, idx = neighbours.csr_within(meas, 15.0)
             k = idx.size

@@ -243,7 +243,7 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
 
 
 #: most near candidates a slot keeps (their slots, :func:`near_slots`); more: no split
-NEAR_CAP = 8
+NEAR_CAP = 12
 
 
 @numba.njit(cache=True, inline="always")

@@ -44,6 +44,10 @@ from usvswarm.sensing.neighbours import csr_within, moved_apart
 SKIN_M = 3.0
 # flags
 F_PERCEIVE, F_BARRIER, F_COMM, F_NFLAGS = 0, 1, 2, 3
+#: slots per block of the screening loop (:func:`block_stride`)
+SLOT_BLOCK = 256
+#: candidates per slot the work space's filter scratch holds (more: allocated per step)
+FILTER_CAP = 64
 
 
 def workspace(n: int, comm_state=None):
@@ -57,17 +61,24 @@ def workspace(n: int, comm_state=None):
     bounds (N,) int64, the slot state before a new list (N, 4), the last step's reach and
     W (:func:`slots_reach`) (2,), how many near candidates (N,) int64, and the bounds, near
     candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
-    int64), and the references as ground velocities by slot (N, 2))."""
+    int64), |v - u^g|^2 of the references by slot (N,), the slots each block of the
+    screening loop screens (blocks, SLOT_BLOCK) int32, the filter's scratch
+    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays) and the most candidates
+    a slot had at the last step (1,) int64).
+    Allocated once: a step allocates nothing (in a VM each fresh page is a fault)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
+    nblk = (n + SLOT_BLOCK - 1) // SLOT_BLOCK
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
             np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
             np.zeros(n), np.zeros(4), np.full(3, -2, np.int64), np.empty((2, n)),
             np.empty((2, 0)), np.empty(n, np.int64), np.full(n, -np.inf),
             np.zeros((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.zeros(n, np.int64),
             np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
-            np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.empty((n, 2)))
+            np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.empty(n),
+            np.empty((nblk, SLOT_BLOCK), np.int32), *filter_scratch(nblk, FILTER_CAP),
+            np.zeros(1, np.int64))
 
 
 @numba.njit(cache=True)
@@ -279,11 +290,12 @@ def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
 
 
 @numba.njit(cache=True, inline="always")
-def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, rvs):
-    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``, and the
-    references as ground velocities (``rv`` (2, N) by vehicle) by slot into ``rvs``
-    (slots, 2): the slack-bound test then reads nothing by vehicle. Returns the largest
-    spread (0 unless ``kept``).
+def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, ugx, ugy,
+                  dev2):
+    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``, and
+    |v - u^g|^2 of each reference (``rv`` (2, N): the references as ground velocities by
+    vehicle) by slot into ``dev2``: the slack-bound test then reads nothing by vehicle.
+    Returns the largest spread (0 unless ``kept``).
 
     When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
     spread s_k = |dq_k - c_q| + lag |dv_k - c_v| goes into ``spread``, with q = x + lag v the
@@ -310,8 +322,7 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, r
         st[k, 2] = u
         st[k, 3] = v
         acts[k] = active[i]
-        rvs[k, 0] = rv[0, i]
-        rvs[k, 1] = rv[1, i]
+        dev2[k] = _dev2(rv[0, i], rv[1, i], ugx, ugy)
     return big
 
 
@@ -375,8 +386,8 @@ def filter_scratch(rows, length):
     """Scratch of :func:`_filter_slot`, one row per block of slots (a block's filters run one
     after the other, on one thread): sort keys, ids, positions, velocities, ages (0), heard
     (True), activity, constraint rows and Dykstra corrections, each ``length`` long (the
-    most candidates a slot has): a handful of allocations per step instead of nine per
-    filtered vehicle."""
+    most candidates a slot has): held by the work space (:func:`workspace`), instead of
+    nine allocations per filtered vehicle."""
     return (np.empty((rows, length), np.int64), np.empty((rows, length), np.int64),
             np.empty((rows, length, 2)), np.empty((rows, length, 2)), np.zeros((rows, length)),
             np.ones((rows, length), np.bool_), np.empty((rows, length), np.bool_),
@@ -462,10 +473,6 @@ def _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c):
     return True
 
 
-#: slots per block of the screening loop (:func:`block_stride`)
-SLOT_BLOCK = 256
-
-
 @numba.njit(cache=True, inline="always")
 def block_stride(nblk):
     """A stride coprime with ``nblk`` near 0.618 ``nblk``: block j of a ``prange`` over
@@ -496,7 +503,7 @@ def _dev2(vx, vy, ugx, ugy):
 
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
-NEAR_BAND_M = 4.0
+NEAR_BAND_M = 6.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -569,8 +576,9 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     moved = moved and finite
     if moved:
         moved = _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c)
-    rvs = ws[25]  # the references as ground velocities by slot
-    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, rvs)
+    dev2 = ws[25]  # |v - u^g|^2 by slot
+    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, ugx, ugy,
+                        dev2)
     if moved:  # the spreads against the old slots (_carry_bounds)
         for k in numba.prange(nf):
             big = max(big, spread[k])
@@ -593,8 +601,13 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     most = 0
     for k in range(nf):  # an integer max: vectorises
         most = max(most, pend[k] - ptr[k])
-    fs = filter_scratch(nblk, most)  # row j: block j's filters
-    todo = np.empty((nblk, SLOT_BLOCK), np.int32)  # row j: the slots block j screens
+    ws[36][0] = most
+    todo = ws[26]  # row j: the slots block j screens
+    if most <= ws[27].shape[1] and nblk <= todo.shape[0]:
+        fs = (ws[27], ws[28], ws[29], ws[30], ws[31], ws[32], ws[33], ws[34], ws[35])
+    else:  # more candidates than the work space holds (a dense swarm)
+        fs = filter_scratch(nblk, most)  # row j: block j's filters
+        todo = np.empty((nblk, SLOT_BLOCK), np.int32)
     for j in numba.prange(nblk):  # by blocks of slots spread over the threads: the
         b0 = (j * sb) % nblk * SLOT_BLOCK  # slack-bound test of the block's slots (no
         cnt = 0                            # branch), then the screens it asks for
@@ -602,7 +615,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             drop = fall * (spread[k] + big) + 1e-12
             b = bound[k] - drop if kept else -np.inf
             f = far[k] - drop if kept else -np.inf
-            e2 = _dev2(rvs[k, 0], rvs[k, 1], ugx, ugy)
+            e2 = dev2[k]
             a = acts[k]
             within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
             skip = within | (not a)
@@ -613,9 +626,9 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         for t in range(cnt):
             k = todo[j, t]
             f = far[k]
-            rvx = rvs[k, 0]
-            rvy = rvs[k, 1]
-            e2 = _dev2(rvx, rvy, ugx, ugy)
+            rvx = rv[0, perm[k]]
+            rvy = rv[1, perm[k]]
+            e2 = dev2[k]
             lo = ptr[k]
             hi = pend[k]
             if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
