@@ -485,7 +485,7 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
 def test_barrier_on_the_verlet_list_in_many_blocks(n):
     """The same with many blocks of slots (the screen runs over blocks in a strided
     order): every block is screened, and vehicles in each are filtered."""
-    acted = _verlet_equals_csr(n, 3, 0.5)
+    acted, _ = _verlet_equals_csr(n, 3, 0.5)
     blocks = np.arange(n) // stage.SLOT_BLOCK
     assert np.unique(blocks[acted]).size == blocks.max() + 1
 
@@ -496,10 +496,10 @@ def test_barrier_on_the_verlet_list_past_the_work_space():
     its own), and the same work space then serves a sparse swarm again."""
     n = stage.SLOT_BLOCK + 40
     ws = stage.workspace(n)
-    acted = _verlet_equals_csr(n, 5, 0.0, spacing_m=2.0, ws=ws)
-    assert ws[36][0] > stage.FILTER_CAP and acted.any()
-    acted = _verlet_equals_csr(n, 6, 0.0, ws=ws)
-    assert ws[36][0] <= stage.FILTER_CAP and acted.any()
+    acted, most = _verlet_equals_csr(n, 5, 0.0, spacing_m=2.0, ws=ws)
+    assert most > stage.FILTER_CAP and acted.any()
+    acted, most = _verlet_equals_csr(n, 6, 0.0, ws=ws)
+    assert most <= stage.FILTER_CAP and acted.any()
 
 
 @pytest.mark.parametrize("nblk", [*range(1, 40), 64, 257, 1000, 4097])
@@ -512,7 +512,8 @@ def test_block_stride_visits_every_block_once(nblk):
 def _verlet_equals_csr(n, seed, predict, spacing_m=6.0, ws=None):
     """Asserts :func:`test_barrier_on_the_verlet_list_equals_the_csr_list` for one swarm
     (about ``spacing_m`` apart; ``ws``: the slot filter's work space, a fresh one if None);
-    returns which vehicles the filter changed (all False if slots_cover fails)."""
+    returns which vehicles the filter changed (all False if slots_cover fails) and the most
+    candidates a slot has."""
     from usvswarm.guidance.verlet import I_BUILDS, I_NF, neighbour_state, verlet_build
     from usvswarm.params.guidance import SwarmParams
 
@@ -525,8 +526,9 @@ def _verlet_equals_csr(n, seed, predict, spacing_m=6.0, ws=None):
     bp = BarrierParams(range_m=12.0).as_array(0.0)
     gpos = meas + predict * vel
     nb = verlet_build(gpos, act, sw, neighbour_state(n, 16))
+    most = int(np.max(nb[5][: nb[9][I_NF]] - nb[3][: nb[9][I_NF]]))
     if not stage.slots_cover(stage.slots_reach(meas, vel, 20.0, predict), bp):
-        return np.zeros(n, bool)
+        return np.zeros(n, bool), most
     sref = g.uniform(0.2, 1.5, n)
     href = g.uniform(-math.pi, math.pi, n)
     cur = np.array([[0.1, -0.05]])
@@ -553,4 +555,4 @@ def _verlet_equals_csr(n, seed, predict, spacing_m=6.0, ws=None):
     for o in out[1:]:
         assert np.array_equal(out[0][2], o[2])
         assert np.array_equal(out[0][0], o[0]) and np.array_equal(out[0][1], o[1])
-    return out[0][2]
+    return out[0][2], most

@@ -63,8 +63,7 @@ def workspace(n: int, comm_state=None):
     candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
     int64), |v - u^g|^2 of the references by slot (N,), the slots each block of the
     screening loop screens (blocks, SLOT_BLOCK) int32, the filter's scratch
-    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays) and the most candidates
-    a slot had at the last step (1,) int64).
+    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays)).
     Allocated once: a step allocates nothing (in a VM each fresh page is a fault)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
@@ -77,8 +76,7 @@ def workspace(n: int, comm_state=None):
             np.zeros((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.zeros(n, np.int64),
             np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
             np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.empty(n),
-            np.empty((nblk, SLOT_BLOCK), np.int32), *filter_scratch(nblk, FILTER_CAP),
-            np.zeros(1, np.int64))
+            np.empty((nblk, SLOT_BLOCK), np.int32), *filter_scratch(nblk, FILTER_CAP))
 
 
 @numba.njit(cache=True)
@@ -601,13 +599,12 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     most = 0
     for k in range(nf):  # an integer max: vectorises
         most = max(most, pend[k] - ptr[k])
-    ws[36][0] = most
-    todo = ws[26]  # row j: the slots block j screens
-    if most <= ws[27].shape[1] and nblk <= todo.shape[0]:
+    fits = nblk <= ws[26].shape[0]  # always for the engine's own work space (nf <= N)
+    todo = ws[26] if fits else np.empty((nblk, SLOT_BLOCK), np.int32)  # row j: block j's slots
+    if fits and most <= ws[27].shape[1]:  # row j: block j's filters
         fs = (ws[27], ws[28], ws[29], ws[30], ws[31], ws[32], ws[33], ws[34], ws[35])
     else:  # more candidates than the work space holds (a dense swarm)
-        fs = filter_scratch(nblk, most)  # row j: block j's filters
-        todo = np.empty((nblk, SLOT_BLOCK), np.int32)
+        fs = filter_scratch(nblk, most)
     for j in numba.prange(nblk):  # by blocks of slots spread over the threads: the
         b0 = (j * sb) % nblk * SLOT_BLOCK  # slack-bound test of the block's slots (no
         cnt = 0                            # branch), then the screens it asks for
