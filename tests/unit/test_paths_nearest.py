@@ -100,8 +100,12 @@ def test_nearest_matches_brute_force(name, data):
 )
 def test_nearest_on_random_splines(wp, u):
     wp = np.asarray(wp)
-    if np.min(np.hypot(*np.diff(wp, axis=0).T)) < 5.0:
+    seg = np.diff(wp, axis=0)
+    if np.min(np.hypot(*seg.T)) < 5.0:
         return  # waypoints this close make cusps; the planner never produces them
+    turn = np.sum(seg[:-1] * seg[1:], axis=1) / np.hypot(*seg[:-1].T) / np.hypot(*seg[1:].T)
+    if np.min(turn) < -0.98:
+        return  # nor does it turn back on itself (a cusp: two nearest points a hair apart)
     path = SplinePath.from_waypoints(wp)
     lo, hi = wp.min(axis=0), wp.max(axis=0)
     _check(path, lo + np.asarray(u) * (hi - lo + 1.0))

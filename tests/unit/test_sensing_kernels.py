@@ -413,7 +413,7 @@ def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing, pred
 
 
 def test_slack_bounds_change_nothing_in_many_blocks():
-    """The same over many blocks of slots, with a new list mid-way (the bounds carried)."""
+    """The same over many blocks of vehicles, with a new list mid-way (the bounds carried)."""
     _slack_bound_steps(stage.SLOT_BLOCK * 3 + 5, 2, 0.2, 0.2, 0.05, 6.0, predict_s=1.5,
                        flip=0.1)
 
@@ -483,7 +483,7 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
 
 @pytest.mark.parametrize("n", [stage.SLOT_BLOCK * 3 + 17, stage.SLOT_BLOCK * 8])
 def test_barrier_on_the_verlet_list_in_many_blocks(n):
-    """The same with many blocks of slots (the screen runs over blocks in a strided
+    """The same with many blocks of vehicles (the screen runs over blocks in a strided
     order): every block is screened, and vehicles in each are filtered."""
     acted, _ = _verlet_equals_csr(n, 3, 0.5)
     blocks = np.arange(n) // stage.SLOT_BLOCK
