@@ -127,6 +127,7 @@ def test_defaults_are_ideal_sensing_with_the_barrier_and_shaping():
     ("[vehicle.reference]\nomega_radps = 1e300", ["vehicle.reference.omega_radps x sim.dt_s"]),
     ("[swarm.barrier]\ncollision_m = 20.0", ["swarm.barrier", "collision_m", "range_m = 15.0"]),
     ("[swarm.barrier]\nlag_s = 1e300", ["swarm.barrier", "lag_s", "below 60 s"]),
+    ("[swarm.barrier]\nconfidence_z = 1e300", ["swarm.barrier", "confidence_z", "<= 10.0"]),
 ])
 def test_bad_values_are_one_line_cli_errors_naming_the_key(tmp_path, capsys, text, needles):
     from usvswarm import cli
@@ -172,12 +173,26 @@ def test_simulate_checks_the_step_limits_too():
     (dict(collision_m=3.0, range_m=2.5), "collision_m must be below range_m"),
     (dict(lag_s=60.0), "lag_s must be below 60 s"),
     (dict(lag_s=math.inf), "lag_s"),
+    # found by fuzzing: accepted, and then every pair's margin was infinite
+    (dict(confidence_z=1e300), r"confidence_z must be a number >= 0.0 and <= 10.0, got 1e\+300"),
+    (dict(velocity_uncertainty_mps=1e300), r"velocity_uncertainty_mps .* <= 100.0"),
+    (dict(range_m=1e300), r"range_m must be a number > 0.0 and <= 1000.0"),
 ])
 def test_barrier_params_reject_what_the_filter_cannot_do(kw, needle):
     from usvswarm.errors import ScenarioError
 
     with pytest.raises(ScenarioError, match=needle):
         BarrierParams(**kw)
+
+
+def test_barrier_params_take_their_limits():
+    """At their limits the parameters are accepted; the velocity limit is the USV speed's."""
+    from usvswarm.params import sensing
+    from usvswarm.params.guidance import USV_SPEED_MAX_MPS
+
+    assert sensing.DV_MAX_MPS == USV_SPEED_MAX_MPS
+    BarrierParams(confidence_z=sensing.Z_MAX, range_m=sensing.RANGE_MAX_M,
+                  velocity_uncertainty_mps=sensing.DV_MAX_MPS)
 
 
 # -- the two laws -----------------------------------------------------------------------------

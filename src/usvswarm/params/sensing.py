@@ -135,6 +135,15 @@ class SensingParams:
 
 #: the longest vehicle response time the filter takes (s; as ReferenceParams.predict_s)
 LAG_MAX_S = 60.0
+#: largest ``confidence_z``: the one-sided normal tail at 10 sigma is 7.6e-24, and a larger
+#: z only inflates the margin past any range (1e300 made every pair's margin infinite)
+Z_MAX = 10.0
+#: largest ``range_m`` (m): the filter's candidates are all vehicles within it, so a larger
+#: range only adds pairs (with ideal sensing, the CSR list's memory grows with its square)
+RANGE_MAX_M = 1000.0
+#: largest ``velocity_uncertainty_mps`` (m/s): the fastest USV speed usvswarm accepts
+#: (``params.guidance.USV_SPEED_MAX_MPS``, which imports this module)
+DV_MAX_MPS = 100.0
 
 
 @dataclass(frozen=True)
@@ -151,7 +160,7 @@ class BarrierParams:
     gain_1ps: barrier gain gamma (1/s): how fast the pair may close on the margin; gain x
         sim.dt_s <= 1 (:meth:`check_step`).
     confidence_z: the margin holds the pair's position uncertainty at this many standard
-        deviations along the line of sight. 5 (one-sided tail 2.9e-7), not 3: the margin
+        deviations along the line of sight (at most ``Z_MAX`` = 10). 5 (one-sided tail 2.9e-7), not 3: the margin
         must hold for the whole run and every close pair, not at one instant. A correlated
         GNSS error (Gauss-Markov, tau_s) gives ~T / tau independent draws per pair, so a
         20-vehicle swarm (~40 close pairs) over 1000 s with tau = 30 s makes ~1300 draws per
@@ -165,12 +174,13 @@ class BarrierParams:
         predicted lag_s ahead and the margin grows by closing speed x lag_s (the reference
         is reached late).
     range_m: neighbours farther than this (perceived, plus z sigma) are ignored by the
-        filter, m (more than collision_m): beyond collision_m + lag x 2 v_max + 2 v_max /
+        filter, m (more than collision_m, at most ``RANGE_MAX_M`` = 1000 m): beyond collision_m + lag x 2 v_max + 2 v_max /
         gain a constraint cannot bind at the paper's speeds (2 + 6 + 6 m).
     iterations: passes of the cyclic projection (Dykstra) over the active constraints.
     velocity_uncertainty_mps: how much a neighbour's velocity may have changed since its
         state was heard (m/s): the margin grows by this times the state's age when it is
-        dead-reckoned (by the neighbour's speed when it is held). 0.5 m/s: the
+        dead-reckoned (by the neighbour's speed when it is held; at most 100 m/s, the
+        fastest USV speed usvswarm accepts). 0.5 m/s: the
         aggregation term is saturated at k_sat = 0.5 m/s and the common term u^g is the
         same for every vehicle.
     """
@@ -185,10 +195,13 @@ class BarrierParams:
 
     def __post_init__(self):
         c = "BarrierParams"
-        for name in ("collision_m", "gain_1ps", "range_m"):
+        for name in ("collision_m", "gain_1ps"):
             _check(c, name, getattr(self, name), strict=True)
-        for name in ("confidence_z", "lag_s", "velocity_uncertainty_mps"):
-            _check(c, name, getattr(self, name))
+        _check(c, "range_m", self.range_m, strict=True, hi=RANGE_MAX_M)
+        _check(c, "confidence_z", self.confidence_z, hi=Z_MAX)
+        _check(c, "lag_s", self.lag_s)
+        _check(c, "velocity_uncertainty_mps", self.velocity_uncertainty_mps,
+               hi=DV_MAX_MPS)
         it = self.iterations
         if isinstance(it, bool) or not isinstance(it, int) or not 1 <= it <= 100:
             raise ScenarioError(f"{c}.iterations must be an int in [1, 100], got {it!r}")
