@@ -323,15 +323,13 @@ def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
 
 
 def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, predict_s=0.0,
-                       flip=0.0, sprint=0.0, shift_at=-1):
+                       flip=0.0, sprint=0.0):
     """Screens of the filter over 40 steps on the guidance's Verlet list (rebuilt as the
     engine does, on the positions predicted ``predict_s`` ahead, and once more at step 25,
     where a fraction ``flip`` of the vehicles is lost or found again), with the slack bounds
     kept and without: asserts that both give the same references, to the bit, and that a
     skipped step index makes it screen every active slot again. ``sprint`` (m/s^2): vehicle
     0 accelerates at that rate towards the vehicle nearest to it, the others as ``accel``.
-    ``shift_at``: before that step, the kept bounds and their offset are raised by
-    ``REBASE_MPS`` alike (the same bounds), so that the step rebases them.
     Returns (screens kept, screens without, near-only screens, screens at step 25, which
     vehicles the filter changed at some step)."""
     from usvswarm.guidance.verlet import (
@@ -374,10 +372,6 @@ def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, p
         cover = stage.slots_reach(meas, vel, 20.0, predict_s)
         assert stage.slots_cover(cover, bp)
         k = step + 3 if step >= 30 else step  # a gap in the steps: nothing kept may be used
-        if step == shift_at:
-            kb, sc = kept_ws[stage.W_BOUND], kept_ws[stage.W_SC]
-            kb += stage.REBASE_MPS  # -inf stays
-            sc[stage.SC_OFF] += stage.REBASE_MPS
         v = ug + g.normal(0, jitter, (n, 2))
         sref = np.hypot(v[:, 0], v[:, 1])
         href = np.arctan2(v[:, 1], v[:, 0])
@@ -419,7 +413,7 @@ def test_slack_bounds_change_nothing(n, seed, accel, jitter, lost, spacing, pred
 
 
 def test_slack_bounds_change_nothing_in_many_blocks():
-    """The same over many blocks of vehicles, with a new list mid-way (the bounds carried)."""
+    """The same over many blocks of slots, with a new list mid-way (the bounds carried)."""
     _slack_bound_steps(stage.SLOT_BLOCK * 3 + 5, 2, 0.2, 0.2, 0.05, 6.0, predict_s=1.5,
                        flip=0.1)
 
@@ -441,16 +435,6 @@ def test_slack_bounds_fall_with_a_sprinting_neighbour(seed):
     _, _, _, _, ever = _slack_bound_steps(64, seed, 0.02, 0.02, 0.0, 6.0, lattice=True,
                                           sprint=2.0)
     assert ever.sum() >= 2  # the sprinter and the one it heads for
-
-
-def test_rebased_bounds_are_the_same_bounds():
-    """Bounds whose offset passed ``REBASE_MPS`` are folded into it at that step: the same
-    references to the bit (asserted step by step) and the same screens as without."""
-    args = (200, 1, 0.2, 0.2, 0.0, 6.0)
-    plain = _slack_bound_steps(*args, lattice=True)
-    shifted = _slack_bound_steps(*args, lattice=True, shift_at=12)
-    assert abs(shifted[0] - plain[0]) <= 2 and shifted[2] > 0
-    assert np.array_equal(shifted[4], plain[4])
 
 
 def test_slack_bounds_save_screens():
@@ -499,7 +483,7 @@ def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
 
 @pytest.mark.parametrize("n", [stage.SLOT_BLOCK * 3 + 17, stage.SLOT_BLOCK * 8])
 def test_barrier_on_the_verlet_list_in_many_blocks(n):
-    """The same with many blocks of vehicles (the screen runs over blocks in a strided
+    """The same with many blocks of slots (the screen runs over blocks in a strided
     order): every block is screened, and vehicles in each are filtered."""
     acted, _ = _verlet_equals_csr(n, 3, 0.5)
     blocks = np.arange(n) // stage.SLOT_BLOCK

@@ -186,8 +186,8 @@ def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
 @numba.njit(cache=True, inline="always")
 def _slot_pair(mx, my, vix, viy, m, st, vx, vy, ugx, ugy, rng2, lag, gain, base, half, inv_base):
     """(screened in, kappa key) of the pair of a vehicle (measured mx, my, vix, viy) with the
-    active vehicle m (row m of ``st``: its measured x, y, v_x, v_y), for the slot screens:
-    :func:`_maybe_broken` and :func:`_bound_key`."""
+    active candidate in slot m of ``st``, for the slot screens: :func:`_maybe_broken` and
+    :func:`_bound_key`."""
     ux = st[m, 2]
     uy = st[m, 3]
     rx = mx - st[m, 0]
@@ -204,24 +204,23 @@ NEAR_MAX = 64
 
 
 @numba.njit(cache=True, error_model="numpy")
-def screen_slots_bound(i, vx, vy, lo, hi, nbr, perm, st, ugx, ugy, rng2, lag, gain, base,
-                       t_key):
-    """The screen of :func:`violated` for vehicle i, whose candidates in a slot-ordered list
-    are all active (``nbr[lo:hi]``: slots, vehicle ``perm[s]`` in slot s: the guidance's
-    Verlet list, read by the filter with ideal sensing; ``st`` (N, 4) = measured x, y, v_x,
-    v_y by vehicle, one cache line per candidate), and the least :func:`_bound_key` over
-    them, in range or not: in ``KEY_SCALE`` units, how large |v - u^g| may be with none of
-    the vehicle's half-planes screened in (``base`` > 0).
+def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, base, t_key):
+    """The screen of :func:`violated` for the vehicle in slot k of a slot-ordered candidate
+    list whose candidates are all active (``nbr[lo:hi]`` slots; ``st`` (slots, 4) = measured
+    x, y, v_x, v_y by slot, one cache line per candidate: the guidance's Verlet list, read
+    by the filter with ideal sensing), and the least :func:`_bound_key` over them, in range
+    or not: in ``KEY_SCALE`` units, how large |v - u^g| may be with none of the slot's
+    half-planes screened in (``base`` > 0).
 
     Also the near split at ``t_key`` (``KEY_SCALE`` units): ``mask`` has bit q - lo set for
     the candidates whose key is <= t_key, and ``far`` is the least key of the others (the
     clamp if none); while |v - u^g| <= far, only the near ones can be screened in
     (:func:`screen_slots_near`). More than ``NEAR_MAX`` candidates: no split (far = -clamp).
     Returns (count screened in, key, far, mask)."""
-    mx = st[i, 0]
-    my = st[i, 1]
-    vix = st[i, 2]
-    viy = st[i, 3]
+    mx = st[k, 0]
+    my = st[k, 1]
+    vix = st[k, 2]
+    viy = st[k, 3]
     c = 0
     key = np.int32(KEY_CLAMP)
     far = np.int32(KEY_CLAMP)
@@ -230,8 +229,8 @@ def screen_slots_bound(i, vx, vy, lo, hi, nbr, perm, st, ugx, ugy, rng2, lag, ga
     inv_base = 1.0 / base
     split = hi - lo <= NEAR_MAX
     for q in range(lo, hi):
-        broken, kj = _slot_pair(mx, my, vix, viy, perm[nbr[q]], st, vx, vy, ugx, ugy, rng2, lag,
-                                gain, base, half, inv_base)
+        broken, kj = _slot_pair(mx, my, vix, viy, nbr[q], st, vx, vy, ugx, ugy, rng2, lag, gain,
+                                base, half, inv_base)
         c += broken
         key = min(key, kj)
         near = kj <= t_key
@@ -243,37 +242,36 @@ def screen_slots_bound(i, vx, vy, lo, hi, nbr, perm, st, ugx, ugy, rng2, lag, ga
     return c, key, far, mask
 
 
-#: most near candidates a vehicle keeps (:func:`near_slots`); more: no split
+#: most near candidates a slot keeps (their slots, :func:`near_slots`); more: no split
 NEAR_CAP = 12
 
 
 @numba.njit(cache=True, inline="always")
-def near_slots(i, lo, mask, nbr, perm, near):
-    """The near candidates of vehicle i (bit q - lo of ``mask``: slot ``nbr[q]``), as
-    vehicles, into ``near[i]``; returns how many, or -1 if more than ``NEAR_CAP`` (then
-    none is kept)."""
+def near_slots(k, lo, mask, nbr, near):
+    """The slots of the near candidates of slot k (bit q - lo of ``mask``: ``nbr[q]``) into
+    ``near[k]``; returns how many, or -1 if more than ``NEAR_CAP`` (then none is kept)."""
     j = 0
     while mask != np.uint64(0) and j < NEAR_CAP:
-        near[i, j] = perm[nbr[lo + trailing_zeros(mask)]]
+        near[k, j] = nbr[lo + trailing_zeros(mask)]
         mask &= mask - np.uint64(1)
         j += 1
     return j if mask == np.uint64(0) else -1
 
 
 @numba.njit(cache=True, error_model="numpy")
-def screen_slots_near(i, vx, vy, near, count, st, ugx, ugy, rng2, lag, gain, base):
-    """:func:`screen_slots_bound` over the near candidates of vehicle i only (the vehicles
-    ``near[i, :count]``, :func:`near_slots`): (count screened in, least key over them)."""
-    mx = st[i, 0]
-    my = st[i, 1]
-    vix = st[i, 2]
-    viy = st[i, 3]
+def screen_slots_near(k, vx, vy, near, count, st, ugx, ugy, rng2, lag, gain, base):
+    """:func:`screen_slots_bound` over the near candidates of slot k only (the slots
+    ``near[k, :count]``, :func:`near_slots`): (count screened in, least key over them)."""
+    mx = st[k, 0]
+    my = st[k, 1]
+    vix = st[k, 2]
+    viy = st[k, 3]
     c = 0
     key = np.int32(KEY_CLAMP)
     half = 0.5 * gain
     inv_base = 1.0 / base
     for j in range(count):
-        broken, kj = _slot_pair(mx, my, vix, viy, near[i, j], st, vx, vy, ugx, ugy, rng2, lag,
+        broken, kj = _slot_pair(mx, my, vix, viy, near[k, j], st, vx, vy, ugx, ugy, rng2, lag,
                                 gain, base, half, inv_base)
         c += broken
         key = min(key, kj)
@@ -281,20 +279,20 @@ def screen_slots_near(i, vx, vy, near, count, st, ugx, ugy, rng2, lag, gain, bas
 
 
 @numba.njit(cache=True, error_model="numpy")
-def screen_slots(i, vx, vy, lo, hi, nbr, perm, st, active, ugx, ugy, rng2, lag, gain, base):
-    """:func:`screen_slots_bound` (without the bound) for a vehicle with lost candidates
-    (``active`` by vehicle): against a lost one the whole half-plane holds."""
-    mx = st[i, 0]
-    my = st[i, 1]
-    vix = st[i, 2]
-    viy = st[i, 3]
+def screen_slots(k, vx, vy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, base):
+    """:func:`screen_slots_bound` (without the bound) for a slot with lost candidates:
+    ``acts`` is the activity by slot; against a lost one the whole half-plane holds."""
+    mx = st[k, 0]
+    my = st[k, 1]
+    vix = st[k, 2]
+    viy = st[k, 3]
     c = 0
     for q in range(lo, hi):
-        m = perm[nbr[q]]
+        m = nbr[q]
         ux = st[m, 2]
         uy = st[m, 3]
         c += _maybe_broken(mx - st[m, 0], my - st[m, 1], vix - ux, viy - uy, ux, uy, 0.0,
-                           active[m], vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
+                           acts[m], vx, vy, ugx, ugy, rng2, lag, gain, base, 0.0)
     return c
 
 

@@ -44,39 +44,39 @@ from usvswarm.sensing.neighbours import csr_within, moved_apart
 SKIN_M = 3.0
 # flags
 F_PERCEIVE, F_BARRIER, F_COMM, F_NFLAGS = 0, 1, 2, 3
-#: vehicles per block of the screening loop (:func:`block_stride`)
+#: slots per block of the screening loop (:func:`block_stride`)
 SLOT_BLOCK = 256
-#: candidates per vehicle the work space's filter scratch holds (more: allocated per filter)
+#: candidates per slot the work space's filter scratch holds (more: allocated per step)
 FILTER_CAP = 64
 
 
 def workspace(n: int, comm_state=None):
-    """Engine-owned arrays, allocated once (a step allocates nothing: in a VM each fresh
-    page is a fault): ref_pos (N, 2), built (1,) bool, ring, count, next_send (those of
-    :func:`candidate_list` and :func:`perceive_stage`), barrier_acted (N,) bool (the filter
-    changed the reference since the last record), then the state of
-    :func:`barrier_stage_slots` at the ``W_*`` indices: measured x, y, v_x, v_y by vehicle
-    (N, 4), the slack and far bounds plus their offset (2, N), each vehicle's summed falls
-    (N,), scalars (``SC_*``), the (step, builds, slots) they are kept at (3,) int64, the
-    slot of each vehicle (N,) int64, the near candidates (N, ``NEAR_CAP``) int32 and their
-    counts (N,) int64, the references as ground velocities (2, N) (when the guidance does
-    not give them), the vehicles each block of the screening loop screens (blocks,
-    ``SLOT_BLOCK``) int32, and the filter's scratch (:func:`filter_scratch`, blocks x
-    ``FILTER_CAP``: eight arrays)."""
+    """Engine-owned arrays: (ref_pos (N,2), built (1,) bool, ring, count, next_send,
+    barrier_acted (N,) bool: the filter changed the reference since the last record, and the
+    state of :func:`barrier_stage_slots`: slot_state (N,4), slot_active (N,), slack bound
+    (N,), spread (N,), the last mean position and velocity (4,), kept at (step, builds,
+    slots) (3,) int64, the references as ground velocities by vehicle (2, N), a free place
+    ((2, 0): the screen reads the references by vehicle), scratch (N,) int64, the far bound (N,), the near candidates' slots (N, NEAR_CAP)
+    int32, scratch (N,) int64 (both :func:`_carry_bounds`), the slot order of the
+    bounds (N,) int64, the slot state before a new list (N, 4), the last step's reach and
+    W (:func:`slots_reach`) (2,), how many near candidates (N,) int64, and the bounds, near
+    candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
+    int64), |v - u^g|^2 of the references by slot (N,), the slots each block of the
+    screening loop screens (blocks, SLOT_BLOCK) int32, the filter's scratch
+    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays)).
+    Allocated once: a step allocates nothing (in a VM each fresh page is a fault)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
     ring, count, nxt = comm_state
     nblk = (n + SLOT_BLOCK - 1) // SLOT_BLOCK
     return (np.full((n, 2), np.nan), np.zeros(1, np.bool_), ring, count, nxt,
-            np.zeros(n, np.bool_), np.empty((n, 4)), np.full((2, n), -np.inf), np.zeros(n),
-            np.zeros(SC_N), np.full(3, -2, np.int64), np.full(n, -1, np.int64),
-            np.zeros((n, NEAR_CAP), np.int32), np.zeros(n, np.int64), np.empty((2, n)),
+            np.zeros(n, np.bool_), np.empty((n, 4)), np.empty(n, np.bool_), np.full(n, -np.inf),
+            np.zeros(n), np.zeros(4), np.full(3, -2, np.int64), np.empty((2, n)),
+            np.empty((2, 0)), np.empty(n, np.int64), np.full(n, -np.inf),
+            np.zeros((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.zeros(n, np.int64),
+            np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
+            np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.empty(n),
             np.empty((nblk, SLOT_BLOCK), np.int32), *filter_scratch(nblk, FILTER_CAP))
-
-
-# indices of the work space (:func:`workspace`)
-W_ST, W_BOUND, W_CUM, W_SC, W_KEEP, W_INV, W_NEAR, W_NEAR_N, W_RV, W_TODO, W_FS = range(6, 17)
-# (numba indexes a tuple of mixed arrays only by literals: the scratch is read as ws[16:24])
 
 
 @numba.njit(cache=True)
@@ -258,12 +258,6 @@ def slots_cover(cover, barrier):
 
 #: the slack bounds are kept only for a margin base >= this (m) (their tolerance has 1/base)
 BOUND_BASE_MIN_M = 0.01
-#: the bounds' common offset (m/s) past which they are rebased (:func:`_rebase`): their
-#: rounding stays far below the 1e-12 m/s each step adds
-REBASE_MPS = 64.0
-# the work space's scalars (ws[W_SC]): the swarm's mean position and velocity at the last
-# step (4), the last step's reach and W (:func:`slots_reach`) and the bounds' offset O
-SC_REACH, SC_W, SC_OFF, SC_N = 4, 5, 6, 7
 
 
 @numba.njit(cache=True, inline="always")
@@ -282,7 +276,7 @@ def _shift(cover, drift):
 @numba.njit(cache=True, inline="always")
 def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
     """s = |dq - c_q| + lag |dv - c_v| of a vehicle from (x0, y0, u0, v0) to (x, y, u, v)
-    (:func:`_step_state`)."""
+    (:func:`_gather_slots`)."""
     cx, cy, cu, cv = c
     dx = x - x0 - cx
     dy = y - y0 - cy
@@ -294,58 +288,44 @@ def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
 
 
 @numba.njit(cache=True, inline="always")
-def _step_state(meas, vel, st, kb, cum, acted, cont, c, lag, fall):
-    """One pass by vehicle: measured x, y, v_x, v_y into ``st`` (N, 4) (what the screens
-    and the filter read, one cache line per vehicle), ``acted`` cleared, and, when ``cont``
-    (``st`` holds the last step's state), each vehicle's spread s_i = |dq_i - c_q| +
-    lag |dv_i - c_v| added, times ``fall`` (gain/2), to its sum ``cum``; returns the
-    largest spread (times ``fall``). Without ``cont`` every bound is dropped (-inf); a
-    vehicle whose spread is not finite drops its own.
+def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, ugx, ugy,
+                  dev2):
+    """Measured x, y, v_x, v_y and activity by slot into ``st`` and ``acts``, and
+    |v - u^g|^2 of each reference (``rv`` (2, N): the references as ground velocities by
+    vehicle) by slot into ``dev2``: the slack-bound test then reads nothing by vehicle.
+    Returns the largest spread (0 unless ``kept``).
 
-    With q = x + lag v the lag-predicted position, a pair's kappa
-    (:func:`~usvswarm.sensing.barrier._bound_key`) is gain/2 (|q_i - q_j| - base -
-    lag |v_i - v_j|) less a tolerance that only grows with the distance, so it falls by at
-    most gain/2 (|dq_i - dq_j| + lag |dv_i - dv_j|) in the step, with |dq_i - dq_j| <=
-    |dq_i - c_q| + |dq_j - c_q| for any c_q (a common shift changes no distance; likewise
-    dv): at most gain/2 (s_i + s_j) <= gain/2 (s_i + max_j s_j). c, c_v: the swarm's mean
-    changes (:func:`_shift`), c_q = c + lag c_v. The largest spread is a max reduction: the
-    same in any order, so on any thread count."""
+    When ``kept`` (``st`` holds the last step's state in the same slot order) each slot's
+    spread s_k = |dq_k - c_q| + lag |dv_k - c_v| goes into ``spread``, with q = x + lag v the
+    lag-predicted position: a pair's kappa (:func:`~usvswarm.sensing.barrier._bound_key`)
+    is gain/2 (|q_k - q_j| - base - lag |v_k - v_j|) less a tolerance that only grows with
+    the distance, so it falls by at most gain/2 (|dq_k - dq_j| + lag |dv_k - dv_j|) in the
+    step, with |dq_k - dq_j| <= |dq_k - c_q| + |dq_j - c_q| for any c_q (a common shift
+    changes no distance; likewise dv): at most gain/2 (s_k + s_j). c, c_v: the swarm's
+    mean changes (:func:`_shift`), c_q = c + lag c_v. The largest spread is a max
+    reduction: the same in any order, so on any thread count."""
     big = 0.0
-    for i in numba.prange(meas.shape[0]):
-        acted[i] = False
+    for k in numba.prange(nf):
+        i = perm[k]
         x = meas[i, 0]
         y = meas[i, 1]
         u = vel[i, 0]
         v = vel[i, 1]
-        if cont:
-            s = fall * _spread(x, y, u, v, st[i, 0], st[i, 1], st[i, 2], st[i, 3], c, lag)
-            ok = s <= 1e300  # NaN too
-            cum[i] += s if ok else 0.0
-            big = max(big, s if ok else 0.0)
-            if not ok:
-                kb[0, i] = -np.inf
-                kb[1, i] = -np.inf
-        else:
-            kb[0, i] = -np.inf
-            kb[1, i] = -np.inf
-        st[i, 0] = x
-        st[i, 1] = y
-        st[i, 2] = u
-        st[i, 3] = v
+        if kept:
+            s = _spread(x, y, u, v, st[k, 0], st[k, 1], st[k, 2], st[k, 3], c, lag)
+            spread[k] = s
+            big = max(big, s)
+        st[k, 0] = x
+        st[k, 1] = y
+        st[k, 2] = u
+        st[k, 3] = v
+        acts[k] = active[i]
+        dev2[k] = _dev2(rv[0, i], rv[1, i], ugx, ugy)
     return big
 
 
-@numba.njit(cache=True, inline="always")
-def _rebase(kb, cum, sc):
-    """Fold the bounds' offset into them (:func:`barrier_stage_slots`: K_i = kb[0, i] -
-    (cum_i + O)): cum = 0, O = 0, the same bounds."""
-    off = sc[SC_OFF]
-    for i in numba.prange(cum.shape[0]):
-        o = cum[i] + off
-        kb[0, i] -= o
-        kb[1, i] -= o
-        cum[i] = 0.0
-    sc[SC_OFF] = 0.0
+#: a slot's vehicle id and slot in one sort key (id * SLOT_KEY + slot, :func:`_filter_slot`)
+SLOT_KEY = 2**31
 
 
 @numba.njit(cache=True, inline="always")
@@ -361,49 +341,52 @@ def _insertion_sort(a, m):
 
 
 @numba.njit(cache=True, inline="always")
-def _filter_slot(i, perm, lo, hi, nbr, st, active, meas, vel, ugx, ugy, barrier, vmax, cur,
-                 stride, comp, speed_ref, heading_ref, scratch):
-    """The exact filter (:func:`_filter_one`) of vehicle i, which a screen flagged, on its
-    candidates in range (the vehicles of the slots ``nbr[lo:hi]``), read from ``st``
-    (:func:`_step_state`: the measured values, copied, so the numbers of
-    :func:`fill_direct`) and taken in vehicle order, as the CSR list has them: the same
-    half-planes in the same cyclic order (those out of range are off there), the same
-    numbers. ``scratch``: one row of :func:`filter_scratch` (at least ``hi - lo`` long).
-    True if it changed the references."""
+def _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy, barrier, vmax, cur, stride,
+                 comp, speed_ref, heading_ref, scratch):
+    """The exact filter (:func:`_filter_one`) of the vehicle in slot k, which a screen
+    flagged, on its candidates in range (of the slots ``nbr[lo:hi]``), read from the slot
+    state ``st`` and ``acts`` (:func:`_gather_slots`: the measured values, copied, so the
+    numbers of :func:`fill_direct`; near in memory, where ``meas`` by vehicle is not) and
+    taken by vehicle, as the CSR list has them: the same half-planes in the same cyclic
+    order (those out of range are off there), the same numbers. ``scratch``: one row of
+    :func:`filter_scratch` (at least ``hi - lo`` long). True if it changed the
+    references."""
+    i = perm[k]
     vx, vy, cx, cy = _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp)
     rng2 = barrier[BR_RANGE] ** 2
     mx = meas[i, 0]
     my = meas[i, 1]
-    ids, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = scratch
+    keys, ids, p_pos, p_vel, p_age, p_ok, p_act, cn, corr = scratch
     m = 0
     for q in range(lo, hi):
-        j = perm[nbr[q]]
-        rx = mx - st[j, 0]
-        ry = my - st[j, 1]
-        ids[m] = j
+        s = nbr[q]
+        rx = mx - st[s, 0]
+        ry = my - st[s, 1]
+        keys[m] = perm[s] * SLOT_KEY + s
         m += rx * rx + ry * ry <= rng2  # the test of constraints(): the others are off
     if m == 0:
         return False
-    _insertion_sort(ids, m)
+    _insertion_sort(keys, m)
     for e in range(m):
-        j = ids[e]
-        p_pos[e, 0] = st[j, 0]
-        p_pos[e, 1] = st[j, 1]
-        p_vel[e, 0] = st[j, 2]
-        p_vel[e, 1] = st[j, 3]
-        p_act[e] = active[j]
+        ids[e] = keys[e] // SLOT_KEY
+        q = keys[e] - ids[e] * SLOT_KEY
+        p_pos[e, 0] = st[q, 0]
+        p_pos[e, 1] = st[q, 1]
+        p_vel[e, 0] = st[q, 2]
+        p_vel[e, 1] = st[q, 3]
+        p_act[e] = acts[q]
     return _filter_one(i, vx, vy, cx, cy, 0, m, meas, vel, ugx, ugy, ids, p_pos, p_vel, p_age,
                        p_ok, p_act, False, barrier, vmax, cn, corr, speed_ref, heading_ref)
 
 
 @numba.njit(cache=True, inline="always")
 def filter_scratch(rows, length):
-    """Scratch of :func:`_filter_slot`, one row per block of vehicles (a block's filters run
-    one after the other, on one thread): ids, positions, velocities, ages (0), heard
-    (True), activity, constraint rows and Dykstra corrections, each ``length`` long: held
-    by the work space (:func:`workspace`), instead of eight allocations per filtered
-    vehicle."""
-    return (np.empty((rows, length), np.int64),
+    """Scratch of :func:`_filter_slot`, one row per block of slots (a block's filters run one
+    after the other, on one thread): sort keys, ids, positions, velocities, ages (0), heard
+    (True), activity, constraint rows and Dykstra corrections, each ``length`` long (the
+    most candidates a slot has): held by the work space (:func:`workspace`), instead of
+    nine allocations per filtered vehicle."""
+    return (np.empty((rows, length), np.int64), np.empty((rows, length), np.int64),
             np.empty((rows, length, 2)), np.empty((rows, length, 2)), np.zeros((rows, length)),
             np.ones((rows, length), np.bool_), np.empty((rows, length), np.bool_),
             np.empty((rows, length, 4)), np.empty((rows, length, 2)))
@@ -421,47 +404,78 @@ def new_pair_bound(reach_m, w_mps, lag, gain, base):
 
 
 @numba.njit(cache=True, inline="always")
-def _slots_of(perm, nf, inv):
-    """``inv[i]``: the slot of vehicle i in the list (slot k is vehicle ``perm[k]``), -1 if
-    none (a non-finite vehicle)."""
-    for i in numba.prange(inv.shape[0]):
+def _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c):
+    """Carry the slack bounds over a new Verlet list (one built since the last step, whose
+    list left out no pair nearer than its reach, :func:`slots_reach`): slot k of the new
+    list (vehicle i) takes K = min(K of i's old slot, K_new) and F = min(F of i's old slot,
+    K_new), K_new (:func:`new_pair_bound`) for the pairs new to i's list, which were at
+    least reach apart at the last step; its near candidates are the old ones, in their new
+    slots (an old one no longer listed is screened all the same: out of range, it is never
+    screened in). A slot with an inactive candidate keeps nothing (the bounds are those of
+    shared half-planes). The spreads against each vehicle's old slot go into ``spread``
+    (the step's kappa falls, as for a kept list). False (nothing carried) when a vehicle
+    has no old slot or K_new is not positive."""
+    st = ws[6]
+    bound = ws[8]
+    spread = ws[9]
+    inv = ws[14]  # scratch: old slot by vehicle
+    far = ws[15]
+    near = ws[16]
+    inv_new = ws[17]  # scratch: new slot by vehicle
+    nf_old = ws[11][2]
+    perm_old = ws[18]
+    st_old = ws[19]
+    near_n = ws[21]
+    old = ws[22]  # scratch: K and F by old slot
+    near_old = ws[23]
+    near_n_old = ws[24]
+    k_new = new_pair_bound(ws[20][0], ws[20][1], lag, gain, base)
+    if not (k_new > 0.0 and 0 <= nf_old <= perm_old.shape[0]):
+        return False
+    n = meas.shape[0]
+    for i in range(n):
         inv[i] = -1
+        inv_new[i] = -1
+    for k in range(nf_old):
+        inv[perm_old[k]] = k
+    missing = 0
     for k in range(nf):
-        inv[perm[k]] = k
-
-
-@numba.njit(cache=True, inline="always")
-def _carry_bounds(active, pmid, pend, inv, kb, cum, near, near_n, sc, lag, gain, base):
-    """Keep the slack bounds over a new Verlet list (one built since the last step, whose
-    list left out no pair nearer than its reach at the last step, :func:`slots_reach`; before
-    this step's spreads are added): vehicle i keeps K_i = min(K_i, K_new) and F_i =
-    min(F_i, K_new), K_new (:func:`new_pair_bound`) for the pairs new to its list, which
-    were at least reach apart; its near candidates are kept (one no longer listed is
-    screened all the same: out of range, it is never screened in; one that is no longer a
-    slot, non-finite, drops F_i). A vehicle that is lost, not a slot, or has a lost
-    candidate keeps nothing (the bounds are those of shared half-planes); nothing is kept
-    if K_new is not positive."""
-    k_new = new_pair_bound(sc[SC_REACH], sc[SC_W], lag, gain, base)
-    carry = k_new > 0.0
-    for i in numba.prange(inv.shape[0]):
-        k = inv[i]
-        keep = carry and k >= 0 and active[i]
-        keep = keep and pmid[k] == pend[k]  # every candidate active
-        o = cum[i] + sc[SC_OFF]
-        f = min(kb[1, i], k_new + o) if keep else -np.inf
-        kb[0, i] = min(kb[0, i], k_new + o) if keep else -np.inf
-        m = near_n[i] if f > -np.inf else 0
+        inv_new[perm[k]] = k
+        missing += inv[perm[k]] < 0
+    if missing > 0:
+        return False
+    for k in numba.prange(nf_old):
+        for q in range(4):
+            st_old[k, q] = st[k, q]
+        old[0, k] = bound[k]
+        old[1, k] = far[k]
+        near_n_old[k] = near_n[k]
+        for j in range(NEAR_CAP):
+            near_old[k, j] = near[k, j]
+    for k in numba.prange(nf):
+        i = perm[k]
+        ko = inv[i]
+        spread[k] = _spread(meas[i, 0], meas[i, 1], vel[i, 0], vel[i, 1], st_old[ko, 0],
+                            st_old[ko, 1], st_old[ko, 2], st_old[ko, 3], c, lag)
+        shared = pmid[k] == pend[k]  # every candidate active
+        bound[k] = min(old[0, ko], k_new) if shared else -np.inf
+        f = min(old[1, ko], k_new) if shared else -np.inf
+        m = near_n_old[ko] if f > -np.inf else 0
         lost = 0
         for j in range(m):
-            lost += inv[near[i, j]] < 0
-        kb[1, i] = f if lost == 0 else -np.inf
+            q = inv_new[perm_old[near_old[ko, j]]]
+            near[k, j] = q
+            lost += q < 0  # no longer a slot (not finite): no split
+        near_n[k] = m
+        far[k] = f if lost == 0 else -np.inf
+    return True
 
 
 @numba.njit(cache=True, inline="always")
 def block_stride(nblk):
     """A stride coprime with ``nblk`` near 0.618 ``nblk``: block j of a ``prange`` over
     blocks is block (j stride) mod nblk, so the contiguous share of blocks each thread gets
-    is spread over the whole vehicle range, where the screens are not (they gather where the
+    is spread over the whole slot range, where the screens are not (they gather where the
     swarm is tight). The blocks' results do not depend on their order. (Not asked of
     ``numba.get_num_threads``: that would keep the caller out of numba's cache.)"""
     if nblk <= 2:
@@ -477,52 +491,17 @@ def block_stride(nblk):
         s += 1
 
 
+@numba.njit(cache=True, inline="always")
+def _dev2(vx, vy, ugx, ugy):
+    """|v - u^g|^2 of a reference v: what the slack bounds are tested against."""
+    ex = vx - ugx
+    ey = vy - ugy
+    return ex * ex + ey * ey
+
+
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
 NEAR_BAND_M = 6.0
-
-
-@numba.njit(cache=True, inline="always")
-def _screen_one(i, kept, inv, perm, ptr, pmid, pend, nbr, st, active, ugx, ugy, rv, kb, cum,
-                near, near_n, sc, rng2, lag, gain, base, band):
-    """Screen vehicle i, past its slack bound, and set its bounds: on its near candidates
-    only while |v - u^g| is within its far bound (its slot in the list is not read: a
-    vehicle with no slot has no finite bound), else on all of them, keeping the bounds
-    when every candidate is active. Returns (count screened in, 0: in full, 1: near only,
-    -1: not a slot, no candidates)."""
-    o = cum[i] + sc[SC_OFF]
-    f = kb[1, i] - o if kept else -np.inf
-    rvx = rv[0, i]
-    rvy = rv[1, i]
-    ex = rvx - ugx
-    ey = rvy - ugy
-    e2 = ex * ex + ey * ey
-    if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
-        c, key = screen_slots_near(i, rvx, rvy, near, near_n[i], st, ugx, ugy, rng2, lag, gain,
-                                   base)
-        kb[0, i] = min(key / KEY_SCALE, f) + o
-        return c, 1
-    k = inv[i]
-    if k < 0:  # not finite at the list's build
-        return 0, -1
-    lo = ptr[k]
-    hi = pend[k]
-    if pmid[k] == hi:  # every candidate active: screen and keep the bounds
-        t_key = (math.sqrt(e2) + band) * KEY_SCALE
-        # NaN too: all near (any split is valid: F_i is the least kappa of the candidates
-        # left out)
-        t_key = t_key if t_key < KEY_CLAMP else KEY_CLAMP
-        c, key, fk, mask = screen_slots_bound(i, rvx, rvy, lo, hi, nbr, perm, st, ugx, ugy,
-                                              rng2, lag, gain, base, np.int32(t_key))
-        kb[0, i] = key / KEY_SCALE + o  # used only when kept (base >= BOUND_BASE_MIN_M)
-        m = near_slots(i, lo, mask, nbr, perm, near) if fk > -np.int32(KEY_CLAMP) else -1
-        near_n[i] = m
-        kb[1, i] = fk / KEY_SCALE + o if m >= 0 else -np.inf
-        return c, 0
-    kb[0, i] = -np.inf
-    kb[1, i] = -np.inf
-    return screen_slots(i, rvx, rvy, lo, hi, nbr, perm, st, active, ugx, ugy, rng2, lag, gain,
-                        base), 0
 
 
 @numba.njit(cache=True, inline="always")
@@ -532,121 +511,152 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
     """:func:`barrier_stage` with ideal sensing over the guidance's Verlet list (slot k is
     vehicle ``perm[k]``, its candidates the slots ``nbr[ptr[k]:pend[k]]``, the active ones
     before ``pmid[k]``), when :func:`slots_cover` holds: no candidate list of its own.
-    Measured positions and velocities are copied by vehicle for the screens
-    (:func:`~usvswarm.sensing.barrier.screen_slots_bound`); a vehicle it flags is filtered
-    exactly on its own candidates, as :func:`barrier_stage` would. ``ref_vel`` (2, N): the
-    references as ground velocities if the guidance gave them for these references
-    (``ref_vel`` of :func:`~usvswarm.guidance.step.guidance_step_neighbours`), else
-    (2, 0): made here from speed and heading. ``ws``: the engine's work space
-    (:func:`workspace`), whose arrays it uses. Returns how many vehicles were screened in
-    full and how many on their near candidates only.
+    Measured positions, velocities, activity and the references are gathered by slot for
+    the screen (:func:`~usvswarm.sensing.barrier.screen_slots_bound`); a vehicle it flags
+    is filtered exactly on its own candidates, as :func:`barrier_stage` would. ``ref_vel``
+    (2, N): the references as ground velocities if the guidance gave them for these
+    references (``ref_vel`` of :func:`~usvswarm.guidance.step.guidance_step_neighbours`),
+    else (2, 0): made here from speed and heading. ``ws``: the engine's work space
+    (:func:`workspace`), whose scratch arrays it uses. Returns how many slots were
+    screened in full and how many on their near candidates only.
 
-    **Slack bounds** (they save screens and change no result). A screened vehicle whose
-    candidates are all active keeps K_i = min_j kappa_ij over its candidates
-    (:func:`~usvswarm.sensing.barrier.screen_slots_bound`): while |v - u^g| <= K_i the
-    screen finds nothing. Each later step lowers K_i by the most a kappa can have fallen,
-    gain/2 (s_i + max_j s_j) (:func:`_step_state`), and a vehicle still within its bound
-    is not screened. The falls are summed, not subtracted: K_i = kb[0, i] - (cum_i + O),
-    cum_i the vehicle's own (gain/2 s_i) and O the swarm's (gain/2 max_j s_j, plus 1e-12
-    m/s a step for rounding), so a step writes one sum per vehicle and tests the others
-    without writing them. The bounds hold while the steps are consecutive (``step``: the
-    step index) on the same list or on a new one (``builds``: the guidance's count of
-    Verlet builds; :func:`_carry_bounds`, with ``cover``: :func:`slots_reach` of this step,
-    the list's reach, kept for the next, and the mean velocity); otherwise every vehicle is
-    screened afresh.
+    **Slack bounds** (they save screens and change no result). A screened slot whose
+    candidates are all active keeps K_k = min_j kappa_kj over its candidates
+    (:func:`~usvswarm.sensing.barrier.screen_slots_bound`): while |v - u^g| <= K_k the
+    screen finds nothing. Each later step lowers K_k by the most a kappa can have fallen,
+    gain/2 (s_k + max_j s_j) (:func:`_gather_slots`), and a vehicle still within its bound
+    is not screened. The bounds hold while the steps are consecutive (``step``: the step
+    index); otherwise every slot is screened afresh. A new list (``builds``: the guidance's
+    count of Verlet builds) keeps them by vehicle (:func:`_carry_bounds`, with ``cover``:
+    :func:`slots_reach` of this step: the list's reach, kept for the next, and the mean
+    velocity).
 
-    **Near candidates.** A full screen also splits the vehicle's candidates at
-    |v - u^g| + gain/2 ``NEAR_BAND_M``: the near ones (at most ``NEAR_CAP``; more: no
-    split) and F_i, the least kappa of the others, lowered each step as K_i. A vehicle past
-    K_i but within F_i can only be screened in by a near candidate, so only those are
-    screened (and K_i becomes the least of their kappas and F_i); past F_i, it is screened
-    in full again. A new list keeps both (:func:`_carry_bounds`)."""
+    **Near candidates.** A full screen also splits the slot's candidates at
+    |v - u^g| + gain/2 ``NEAR_BAND_M``: the near ones (their slots, at most ``NEAR_CAP``;
+    more: no split) and F_k, the least kappa of the others, lowered each step as K_k. A
+    vehicle past K_k but within F_k can only be screened in by a near candidate, so only
+    those are screened (and K_k becomes the least of their kappas and F_k); past F_k, the
+    slot is screened in full again. A new list carries both (:func:`_carry_bounds`)."""
     vmax = swarm_params[SW_SPEED_MAX]
     stride = 0 if cur.shape[0] == 1 else 1
     rng2, lag, gain, base, _ = barrier_terms(barrier)
     n = meas.shape[0]
-    st = ws[W_ST]  # measured x, y, v_x, v_y by vehicle (one cache line per candidate)
-    kb = ws[W_BOUND]  # K_i and F_i (plus the offset) by vehicle (m/s)
-    cum = ws[W_CUM]  # the vehicle's falls, summed (m/s)
-    sc = ws[W_SC]
-    keep = ws[W_KEEP]  # (step, Verlet builds, slots) of the bounds
-    inv = ws[W_INV]  # the slot of each vehicle
-    near = ws[W_NEAR]  # the near candidates (vehicles)
-    near_n = ws[W_NEAR_N]  # how many near candidates
+    st = ws[6]  # measured x, y, v_x, v_y by slot (one cache line per candidate)
+    acts = ws[7]
+    bound = ws[8]  # K_k by slot (m/s)
+    spread = ws[9]  # s_k by slot (m)
+    drift = ws[10]  # the swarm's mean position and velocity at the last step
+    keep = ws[11]  # (step, Verlet builds, slots) of the bounds
     kept = keep[0] == step - 1 and base >= BOUND_BASE_MIN_M
     moved = kept and keep[1] != builds  # a new list since the last step
     kept = kept and keep[1] == builds and keep[2] == nf
     given = ref_vel.shape[1] == n
-    rv = ref_vel if given else ws[W_RV]  # the reference as a ground velocity (rows x, y)
-    if not given:
+    rv = ref_vel if given else ws[12]  # the reference as a ground velocity (rows x, y)
+    far = ws[15]  # F_k by slot (m/s)
+    near = ws[16]  # the near candidates' slots by slot
+    near_n = ws[21]  # how many near candidates
+    if given:
+        for i in numba.prange(n):
+            acted[i] = False
+    else:
         for i in numba.prange(n):  # vectorises (sincos; x and y in rows of their own; the
-            sn, cs = sincos(heading_ref[i])  # current in a loop of its own: a select here
-            rv[0, i] = speed_ref[i] * cs     # stops that)
+            acted[i] = False       # current in a loop of its own: a select here stops that)
+            sn, cs = sincos(heading_ref[i])
+            rv[0, i] = speed_ref[i] * cs
             rv[1, i] = speed_ref[i] * sn
         if comp:
             for i in numba.prange(n):
                 rv[0, i] += cur[i * stride, 0]
                 rv[1, i] += cur[i * stride, 1]
-    c = _shift(cover, sc)
+    c = _shift(cover, drift)
     finite = math.isfinite(c[0] + c[1] + c[2] + c[3])
     kept = kept and finite
     moved = moved and finite
-    if not kept:
-        _slots_of(perm, nf, inv)
     if moved:
-        _carry_bounds(active, pmid, pend, inv, kb, cum, near, near_n, sc, lag, gain, base)
-    cont = kept or moved
-    fall = 0.5 * gain * (1.0 + 1e-9)
-    big = _step_state(meas, vel, st, kb, cum, acted, cont, c, lag, fall)
-    sc[SC_OFF] += big + 1e-12
-    if sc[SC_OFF] > REBASE_MPS:
-        _rebase(kb, cum, sc)
+        moved = _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c)
+    dev2 = ws[25]  # |v - u^g|^2 by slot
+    big = _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, ugx, ugy,
+                        dev2)
+    if moved:  # the spreads against the old slots (_carry_bounds)
+        for k in numba.prange(nf):
+            big = max(big, spread[k])
+    kept = kept or moved
+    if keep[1] != builds or keep[2] != nf:
+        perm_old = ws[18]  # the slot order the bounds are kept in
+        for k in range(nf):
+            perm_old[k] = perm[k]
     keep[0] = step
     keep[1] = builds
     keep[2] = nf
-    sc[SC_REACH] = cover[0]
-    sc[SC_W] = cover[1]
+    ws[20][0] = cover[0]
+    ws[20][1] = cover[1]
+    fall = 0.5 * gain * (1.0 + 1e-9)
     band = 0.5 * gain * NEAR_BAND_M
-    off = sc[SC_OFF]
     screened = 0
     screened_near = 0
-    nblk = (n + SLOT_BLOCK - 1) // SLOT_BLOCK
+    nblk = (nf + SLOT_BLOCK - 1) // SLOT_BLOCK
     sb = block_stride(nblk)
-    fits = nblk <= ws[W_TODO].shape[0]  # always for the engine's own work space
-    todo = ws[W_TODO] if fits else np.empty((nblk, SLOT_BLOCK), np.int32)  # block j's screens
-    fs = (ws[16], ws[17], ws[18], ws[19], ws[20], ws[21], ws[22], ws[23])  # W_FS on
-    cap = fs[0].shape[1] if fits else 0
-    for j in numba.prange(nblk):  # by blocks of vehicles spread over the threads: the
-        b0 = (j * sb) % nblk * SLOT_BLOCK  # slack-bound test of the block's vehicles (no
-        cnt = 0                            # branch, no write), then the screens it asks for
-        for i in range(b0, min(n, b0 + SLOT_BLOCK)):
-            o = cum[i] + off
-            b = kb[0, i] - o if cont else -np.inf
-            ex = rv[0, i] - ugx
-            ey = rv[1, i] - ugy
-            a = active[i]
-            within = (b > 0.0) & (ex * ex + ey * ey <= b * b)  # the screen would find nothing
-            todo[j, cnt] = i
-            cnt += a & (not within)
+    most = 0
+    for k in range(nf):  # an integer max: vectorises
+        most = max(most, pend[k] - ptr[k])
+    fits = nblk <= ws[26].shape[0]  # always for the engine's own work space (nf <= N)
+    todo = ws[26] if fits else np.empty((nblk, SLOT_BLOCK), np.int32)  # row j: block j's slots
+    if fits and most <= ws[27].shape[1]:  # row j: block j's filters
+        fs = (ws[27], ws[28], ws[29], ws[30], ws[31], ws[32], ws[33], ws[34], ws[35])
+    else:  # more candidates than the work space holds (a dense swarm)
+        fs = filter_scratch(nblk, most)
+    for j in numba.prange(nblk):  # by blocks of slots spread over the threads: the
+        b0 = (j * sb) % nblk * SLOT_BLOCK  # slack-bound test of the block's slots (no
+        cnt = 0                            # branch), then the screens it asks for
+        for k in range(b0, min(nf, b0 + SLOT_BLOCK)):
+            drop = fall * (spread[k] + big) + 1e-12
+            b = bound[k] - drop if kept else -np.inf
+            f = far[k] - drop if kept else -np.inf
+            e2 = dev2[k]
+            a = acts[k]
+            within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
+            skip = within | (not a)
+            todo[j, cnt] = k
+            cnt += not skip
+            bound[k] = b if within else -np.inf  # a screened slot's is set below
+            far[k] = f if a else -np.inf  # ... which reads this f
         for t in range(cnt):
-            i = todo[j, t]
-            hits, kind = _screen_one(i, cont, inv, perm, ptr, pmid, pend, nbr, st, active, ugx,
-                                     ugy, rv, kb, cum, near, near_n, sc, rng2, lag, gain, base,
-                                     band)
-            screened += 1 if kind == 0 else 0
-            screened_near += 1 if kind == 1 else 0
-            if hits > 0:
-                k = inv[i]
-                lo = ptr[k]
-                hi = pend[k]
-                if hi - lo <= cap:
-                    row = (fs[0][j], fs[1][j], fs[2][j], fs[3][j], fs[4][j], fs[5][j], fs[6][j],
-                           fs[7][j])
-                else:  # more candidates than the work space holds (a dense swarm)
-                    more = filter_scratch(1, hi - lo)
-                    row = (more[0][0], more[1][0], more[2][0], more[3][0], more[4][0],
-                           more[5][0], more[6][0], more[7][0])
-                acted[i] = _filter_slot(i, perm, lo, hi, nbr, st, active, meas, vel, ugx, ugy,
-                                        barrier, vmax, cur, stride, comp, speed_ref,
-                                        heading_ref, row)
+            k = todo[j, t]
+            f = far[k]
+            rvx = rv[0, perm[k]]
+            rvy = rv[1, perm[k]]
+            e2 = dev2[k]
+            lo = ptr[k]
+            hi = pend[k]
+            if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
+                c, key = screen_slots_near(k, rvx, rvy, near, near_n[k], st, ugx, ugy, rng2,
+                                           lag, gain, base)
+                bound[k] = min(key / KEY_SCALE, f)
+                far[k] = f
+                screened_near += 1
+            elif pmid[k] == hi:  # every candidate active: screen and keep the bounds
+                t_key = (math.sqrt(e2) + band) * KEY_SCALE
+                # NaN too: all near (any split is valid: F_k is the least kappa of the
+                # candidates left out)
+                t_key = t_key if t_key < KEY_CLAMP else KEY_CLAMP
+                c, key, fk, mask = screen_slots_bound(k, rvx, rvy, lo, hi, nbr, st, ugx, ugy,
+                                                      rng2, lag, gain, base, np.int32(t_key))
+                bound[k] = key / KEY_SCALE  # used only when kept (base >= BOUND_BASE_MIN_M)
+                m = near_slots(k, lo, mask, nbr, near) if fk > -np.int32(KEY_CLAMP) else -1
+                near_n[k] = m
+                far[k] = fk / KEY_SCALE if m >= 0 else -np.inf
+                screened += 1
+            else:
+                c = screen_slots(k, rvx, rvy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain,
+                                 base)
+                bound[k] = -np.inf
+                far[k] = -np.inf
+                screened += 1
+            if c > 0:
+                acted[perm[k]] = _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx,
+                                              ugy, barrier, vmax, cur, stride, comp,
+                                              speed_ref, heading_ref,
+                                              (fs[0][j], fs[1][j], fs[2][j], fs[3][j],
+                                               fs[4][j], fs[5][j], fs[6][j], fs[7][j],
+                                               fs[8][j]))
     return screened, screened_near
