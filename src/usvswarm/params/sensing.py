@@ -160,8 +160,9 @@ class BarrierParams:
     gain_1ps: barrier gain gamma (1/s): how fast the pair may close on the margin; gain x
         sim.dt_s <= 1 (:meth:`check_step`).
     confidence_z: the margin holds the pair's position uncertainty at this many standard
-        deviations along the line of sight (at most ``Z_MAX`` = 10). 5 (one-sided tail 2.9e-7), not 3: the margin
-        must hold for the whole run and every close pair, not at one instant. A correlated
+        deviations along the line of sight (at most ``Z_MAX`` = 10). 5 (one-sided tail
+        2.9e-7), not 3: the margin must hold for the whole run and every close pair, not
+        at one instant. A correlated
         GNSS error (Gauss-Markov, tau_s) gives ~T / tau independent draws per pair, so a
         20-vehicle swarm (~40 close pairs) over 1000 s with tau = 30 s makes ~1300 draws per
         run and 10^5-10^6 over a 1000-run sweep: the largest is ~4-5 sigma. With z = 3 the
@@ -174,8 +175,9 @@ class BarrierParams:
         predicted lag_s ahead and the margin grows by closing speed x lag_s (the reference
         is reached late).
     range_m: neighbours farther than this (perceived, plus z sigma) are ignored by the
-        filter, m (more than collision_m, at most ``RANGE_MAX_M`` = 1000 m): beyond collision_m + lag x 2 v_max + 2 v_max /
-        gain a constraint cannot bind at the paper's speeds (2 + 6 + 6 m).
+        filter, m (more than collision_m, at most ``RANGE_MAX_M`` = 1000 m): beyond
+        collision_m + lag x 2 v_max + 2 v_max / gain a constraint cannot bind at the
+        paper's speeds (2 + 6 + 6 m).
     iterations: passes of the cyclic projection (Dykstra) over the active constraints.
     velocity_uncertainty_mps: how much a neighbour's velocity may have changed since its
         state was heard (m/s): the margin grows by this times the state's age when it is
