@@ -162,13 +162,13 @@ class BarrierParams:
     confidence_z: the margin holds the pair's position uncertainty at this many standard
         deviations along the line of sight (at most ``Z_MAX`` = 10). 5 (one-sided tail
         2.9e-7), not 3: the margin must hold for the whole run and every close pair, not
-        at one instant. A correlated
-        GNSS error (Gauss-Markov, tau_s) gives ~T / tau independent draws per pair, so a
-        20-vehicle swarm (~40 close pairs) over 1000 s with tau = 30 s makes ~1300 draws per
-        run and 10^5-10^6 over a 1000-run sweep: the largest is ~4-5 sigma. With z = 3 the
-        robustness sweep (examples/robustness.toml) had 5 of 500 barrier runs collide, each
-        at N >= 15 and GNSS error >= 0.7 m correlated >= 27 s, the pair's line-of-sight
-        error at 3.5-4.5 sigma while the filter saw the pair at 6-7 m (outside its margin).
+        at one instant. A correlated GNSS error (Gauss-Markov, tau_s) gives ~T / tau
+        independent draws per pair, so a 20-vehicle swarm (~40 close pairs) over 1000 s
+        with tau = 30 s makes ~1300 draws per run and 10^5-10^6 over a 1000-run sweep: the
+        largest is ~4-5 sigma. With z = 3 the robustness sweep (examples/robustness.toml)
+        had 5 of 500 barrier runs collide, each at N >= 15 and GNSS error >= 0.7 m
+        correlated >= 27 s, the pair's line-of-sight error at 3.5-4.5 sigma while the
+        filter saw the pair at 6-7 m (outside its margin).
         Ideal sensing (sigma = 0) is unaffected; with the relative sensor sigma is its
         range error (0.1 m: +0.2 m of margin).
     lag_s: the vehicle's velocity response time (s, below ``LAG_MAX_S``): positions are
@@ -182,9 +182,8 @@ class BarrierParams:
     velocity_uncertainty_mps: how much a neighbour's velocity may have changed since its
         state was heard (m/s): the margin grows by this times the state's age when it is
         dead-reckoned (by the neighbour's speed when it is held; at most 100 m/s, the
-        fastest USV speed usvswarm accepts). 0.5 m/s: the
-        aggregation term is saturated at k_sat = 0.5 m/s and the common term u^g is the
-        same for every vehicle.
+        fastest USV speed usvswarm accepts). 0.5 m/s: the aggregation term is saturated at
+        k_sat = 0.5 m/s and the common term u^g is the same for every vehicle.
     """
 
     collision_m: float = 2.0
