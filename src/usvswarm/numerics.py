@@ -3,7 +3,8 @@
 :func:`sincos` uses only + and x with selects, so a loop over vehicles that calls it
 vectorises (``math.sin``/``math.cos`` are calls to libm) and a SIMD lane gives the scalar
 code's bits. :func:`compiled_variant` compiles one Python function several ways (serial
-and ``parallel=True``) with a cache file each.
+and ``parallel=True``) with a cache file each. :func:`prefetch` asks the CPU for a row
+of an array ahead of its use (a gather whose indices are known well before its loads).
 """
 
 from __future__ import annotations
@@ -16,10 +17,48 @@ from fractions import Fraction
 
 import numba
 import numpy as np
+from llvmlite import binding, ir
+from numba.core import cgutils
+from numba.core import types as nbtypes
+from numba.extending import intrinsic
 
-__all__ = ["sincos", "compiled_variant"]
+__all__ = ["sincos", "compiled_variant", "prefetch"]
 
 _TWO_OVER_PI = 2.0 / math.pi
+
+
+#: the intrinsic's name: mangled by pointer type before LLVM 15's opaque pointers
+_PREFETCH = "llvm.prefetch.p0" if binding.llvm_version_info[0] >= 15 else "llvm.prefetch.p0i8"
+
+
+@intrinsic
+def prefetch(typingctx, arr, i):
+    """Hint the CPU to fetch row ``i`` of ``arr`` (its first element) into the caches
+    (LLVM's ``llvm.prefetch``: read, high locality); no effect on any value, none on an
+    index out of bounds (a prefetch never faults). For gathers whose indices are read from
+    an array: the hardware prefetcher follows the index array, not the rows it names."""
+    if not isinstance(arr, nbtypes.Array) or not isinstance(i, nbtypes.Integer):
+        return None
+    sig = nbtypes.void(arr, i)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        zero = context.get_constant(nbtypes.intp, 0)
+        idx = [context.cast(builder, args[1], signature.args[1], nbtypes.intp)]
+        idx += [zero] * (aryty.ndim - 1)
+        ptr = cgutils.get_item_pointer2(context, builder, ary.data,
+                                        cgutils.unpack_tuple(builder, ary.shape),
+                                        cgutils.unpack_tuple(builder, ary.strides),
+                                        aryty.layout, idx)
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, _PREFETCH)
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 def _leading_bits(x, bits):

@@ -18,7 +18,7 @@ import math
 import numba
 import numpy as np
 
-from usvswarm.numerics import sincos
+from usvswarm.numerics import prefetch, sincos
 from usvswarm.params.guidance import SW_SPEED_MAX
 from usvswarm.params.sensing import BR_ITER, BR_RANGE, SN_DEAD_RECKONING, SN_PERIOD
 from usvswarm.sensing.aggregate import aggregate_perceived
@@ -63,7 +63,8 @@ def workspace(n: int, comm_state=None):
     candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
     int64), |v - u^g|^2 of the references by slot (N,), the slots each block of the
     screening loop screens (blocks, SLOT_BLOCK) int32, the filter's scratch
-    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays)).
+    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays) and how many slots of
+    each block to screen (blocks,) int64).
     Allocated once: a step allocates nothing (in a VM each fresh page is a fault)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
@@ -76,7 +77,8 @@ def workspace(n: int, comm_state=None):
             np.zeros((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.zeros(n, np.int64),
             np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
             np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.empty(n),
-            np.empty((nblk, SLOT_BLOCK), np.int32), *filter_scratch(nblk, FILTER_CAP))
+            np.empty((nblk, SLOT_BLOCK), np.int32), *filter_scratch(nblk, FILTER_CAP),
+            np.zeros(nblk, np.int64))
 
 
 @numba.njit(cache=True)
@@ -287,6 +289,10 @@ def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
     return math.sqrt(qx * qx + qy * qy) + lag * math.sqrt(du * du + dv * dv)
 
 
+#: how far ahead (slots) :func:`_gather_slots` asks for the rows it will read by vehicle
+PREFETCH_SLOTS = 32
+
+
 @numba.njit(cache=True, inline="always")
 def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, rv, ugx, ugy,
                   dev2):
@@ -303,9 +309,21 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, r
     step, with |dq_k - dq_j| <= |dq_k - c_q| + |dq_j - c_q| for any c_q (a common shift
     changes no distance; likewise dv): at most gain/2 (s_k + s_j). c, c_v: the swarm's
     mean changes (:func:`_shift`), c_q = c + lag c_v. The largest spread is a max
-    reduction: the same in any order, so on any thread count."""
+    reduction: the same in any order, so on any thread count.
+
+    The rows by vehicle are asked for ``PREFETCH_SLOTS`` slots ahead (:func:`prefetch`):
+    ``perm`` runs through several rows of the swarm at once, which the hardware's
+    prefetcher does not follow."""
     big = 0.0
+    rvx = rv[0]
+    rvy = rv[1]
     for k in numba.prange(nf):
+        if k + PREFETCH_SLOTS < nf:
+            ia = perm[k + PREFETCH_SLOTS]
+            prefetch(meas, ia)
+            prefetch(vel, ia)
+            prefetch(rvx, ia)
+            prefetch(rvy, ia)
         i = perm[k]
         x = meas[i, 0]
         y = meas[i, 1]
@@ -320,7 +338,7 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, r
         st[k, 2] = u
         st[k, 3] = v
         acts[k] = active[i]
-        dev2[k] = _dev2(rv[0, i], rv[1, i], ugx, ugy)
+        dev2[k] = _dev2(rvx[i], rvy[i], ugx, ugy)
     return big
 
 
@@ -499,6 +517,25 @@ def _dev2(vx, vy, ugx, ugy):
     return ex * ex + ey * ey
 
 
+@numba.njit(cache=True, inline="always")
+def _prefetch_screens(todo, cnt, near, near_n, far, st):
+    """Ask for what the screens of one block read (:func:`prefetch`), before the first:
+    each listed slot's (``todo[:cnt]``) near candidates, count, far bound and state row,
+    then the state rows of its near candidates (the slots its near row names, whatever
+    screen the slot gets: a row not yet stored names slots all the same). A screen's time
+    is that of its scattered loads; asked for together, they overlap."""
+    for t in range(cnt):
+        k = todo[t]
+        prefetch(near, k)
+        prefetch(near_n, k)
+        prefetch(far, k)
+        prefetch(st, k)
+    for t in range(cnt):
+        k = todo[t]
+        for q in range(min(max(near_n[k], 0), NEAR_CAP)):
+            prefetch(st, near[k, q])
+
+
 #: the near band (m): a full screen marks as near the candidates whose kappa is below
 #: |v - u^g| + gain/2 NEAR_BAND_M (:func:`~usvswarm.sensing.barrier.screen_slots_bound`)
 NEAR_BAND_M = 6.0
@@ -605,9 +642,10 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         fs = (ws[27], ws[28], ws[29], ws[30], ws[31], ws[32], ws[33], ws[34], ws[35])
     else:  # more candidates than the work space holds (a dense swarm)
         fs = filter_scratch(nblk, most)
-    for j in numba.prange(nblk):  # by blocks of slots spread over the threads: the
-        b0 = (j * sb) % nblk * SLOT_BLOCK  # slack-bound test of the block's slots (no
-        cnt = 0                            # branch), then the screens it asks for
+    counts = ws[36] if fits else np.empty(nblk, np.int64)  # how many of row j to screen
+    for j in numba.prange(nblk):  # the slack-bound test (no branch), by blocks in slot
+        b0 = j * SLOT_BLOCK       # order: each thread streams through a share of slots
+        cnt = 0
         for k in range(b0, min(nf, b0 + SLOT_BLOCK)):
             drop = fall * (spread[k] + big) + 1e-12
             b = bound[k] - drop if kept else -np.inf
@@ -620,7 +658,11 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             cnt += not skip
             bound[k] = b if within else -np.inf  # a screened slot's is set below
             far[k] = f if a else -np.inf  # ... which reads this f
-        for t in range(cnt):
+        counts[j] = cnt
+    for jj in numba.prange(nblk):  # the screens it asks for, by blocks spread over the
+        j = (jj * sb) % nblk       # threads (they gather where the swarm is tight)
+        _prefetch_screens(todo[j], counts[j], near, near_n, far, st)
+        for t in range(counts[j]):
             k = todo[j, t]
             f = far[k]
             rvx = rv[0, perm[k]]
