@@ -8,7 +8,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from usvswarm.errors import ScenarioError
-from usvswarm.params.reference import ReferenceParams
+from usvswarm.params.reference import (
+    RF_ACCEL,
+    RF_LEAD,
+    RF_OMEGA,
+    RF_RATE,
+    RF_SPEED_ACCEL,
+    RF_ZETA,
+    ReferenceParams,
+)
 from usvswarm.params.sensing import BarrierParams, SensingParams, pair_sigma_m
 from usvswarm.sensing import barrier, comm, neighbours, rng, stage
 from usvswarm.vehicles.reference import reference_state, shape_references
@@ -281,6 +289,56 @@ def test_shaped_heading_converges_to_a_constant_reference():
         href = np.array([2.0])
         shape_references(sref, href, np.ones(1, bool), state, 0.1, rp, np.empty(0))
     assert href[0] == pytest.approx(2.0, abs=1e-3)
+
+
+def _shape_reference(sref, href, active, state, dt, rp, cmd):
+    """The shaping step written plainly (Python's float %): what the vectorised kernel must
+    give to the bit."""
+    omega, zeta, rate, acc = rp[RF_OMEGA], rp[RF_ZETA], rp[RF_RATE], rp[RF_ACCEL]
+    lim = rp[RF_SPEED_ACCEL] * dt
+
+    def wrap(a):
+        return a if -math.pi <= a < math.pi else (a + math.pi) % (2 * math.pi) - math.pi
+
+    for i in range(sref.size):
+        if active[i]:
+            a = omega * omega * wrap(href[i] - state[0, i]) - 2.0 * zeta * omega * state[1, i]
+            a = min(max(a, -acc), acc)
+            r = min(max(state[1, i] + a * dt, -rate), rate)
+            p = wrap(state[0, i] + r * dt)
+            u = state[2, i] + min(max(sref[i] - state[2, i], -lim), lim)
+            state[:, i] = p, r, u
+            href[i], sref[i] = p, u
+        else:
+            state[:, i] = href[i], 0.0, sref[i]
+        cmd[i] = href[i] + rp[RF_LEAD] * state[1, i]
+
+
+angles = st.one_of(st.floats(-4 * math.pi, 4 * math.pi), st.sampled_from(
+    [-math.pi, math.pi, -3 * math.pi, 3 * math.pi, np.nextafter(math.pi, 0), 2 * math.pi,
+     -2 * math.pi, 1e6, -1e6, math.inf, -math.inf, math.nan]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(angles, angles, st.floats(-0.5, 0.5), st.booleans()), min_size=1,
+                max_size=40), st.integers(0, 99))
+def test_shaping_kernel_matches_the_plain_step_to_the_bit(rows, seed):
+    """The branch-free shaping loop (one-period wrap, a second pass for angles beyond one
+    period, lost vehicles) gives the plain step's numbers to the bit."""
+    g = np.random.default_rng(seed)
+    n = len(rows)
+    href = np.array([r[0] for r in rows])
+    state = np.array([[r[1] for r in rows], [r[2] for r in rows], g.uniform(0.2, 1.5, n)])
+    act = np.array([r[3] for r in rows])
+    sref = g.uniform(0.2, 1.5, n)
+    rp = ReferenceParams().as_array(0.25, 0.7)
+    want = [a.copy() for a in (sref, href, state)] + [np.empty(n)]
+    with np.errstate(invalid="ignore"):  # inf - inf, inf % 2 pi: NaN in both
+        _shape_reference(want[0], want[1], act, want[2], 0.1, rp, want[3])
+    got = [a.copy() for a in (sref, href, state)] + [np.empty(n)]
+    shape_references(got[0], got[1], act, got[2], 0.1, rp, got[3])
+    for w, h in zip(want, got):
+        np.testing.assert_array_equal(h, w)
 
 
 @settings(max_examples=60, deadline=None)
