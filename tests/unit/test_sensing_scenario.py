@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scenario_text import open_water_toml
 
+from usvswarm.errors import ScenarioError
 from usvswarm.params.reference import ReferenceParams
 from usvswarm.params.sensing import BarrierParams, SafetyLaw, SensingParams
 from usvswarm.scenario import dump_scenario, load_scenario, scenario_from_dict
@@ -152,7 +153,6 @@ def test_step_limits_apply_only_where_they_bind(tmp_path):
 
 def test_simulate_checks_the_step_limits_too():
     """The library checks the same limits (a typed ScenarioError, before any step)."""
-    from usvswarm.errors import ScenarioError
     from usvswarm.planning.paths import SplinePath
     from usvswarm.sim.engine import SimConfig, simulate
 
@@ -190,9 +190,10 @@ def test_barrier_params_take_their_limits():
     from usvswarm.params import sensing
     from usvswarm.params.guidance import USV_SPEED_MAX_MPS
 
-    assert sensing.DV_MAX_MPS == USV_SPEED_MAX_MPS
     BarrierParams(confidence_z=sensing.Z_MAX, range_m=sensing.RANGE_MAX_M,
-                  velocity_uncertainty_mps=sensing.DV_MAX_MPS)
+                  velocity_uncertainty_mps=USV_SPEED_MAX_MPS)
+    with pytest.raises(ScenarioError, match="velocity_uncertainty_mps"):
+        BarrierParams(velocity_uncertainty_mps=np.nextafter(USV_SPEED_MAX_MPS, np.inf))
 
 
 # -- the two laws -----------------------------------------------------------------------------

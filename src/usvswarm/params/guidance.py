@@ -19,11 +19,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from usvswarm.errors import GuidanceError
+from usvswarm.params.limits import USV_SPEED_MAX_MPS
 from usvswarm.params.sensing import BarrierParams, SafetyLaw
-
-#: the fastest USV speed through water a run or a plan takes (m/s): faster than any surface
-#: craft (1e300 m/s ended in a compile error of the time-cost search)
-USV_SPEED_MAX_MPS = 100.0
 
 # indices of VirtualTargetParams.as_array()
 VT_K_RHO = 0

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from usvswarm.errors import ScenarioError
+from usvswarm.params.limits import USV_SPEED_MAX_MPS
 
 
 class SafetyLaw(enum.Enum):
@@ -141,9 +142,6 @@ Z_MAX = 10.0
 #: largest ``range_m`` (m): the filter's candidates are all vehicles within it, so a larger
 #: range only adds pairs (with ideal sensing, the CSR list's memory grows with its square)
 RANGE_MAX_M = 1000.0
-#: largest ``velocity_uncertainty_mps`` (m/s): the fastest USV speed usvswarm accepts
-#: (``params.guidance.USV_SPEED_MAX_MPS``, which imports this module)
-DV_MAX_MPS = 100.0
 
 
 @dataclass(frozen=True)
@@ -202,7 +200,7 @@ class BarrierParams:
         _check(c, "confidence_z", self.confidence_z, hi=Z_MAX)
         _check(c, "lag_s", self.lag_s)
         _check(c, "velocity_uncertainty_mps", self.velocity_uncertainty_mps,
-               hi=DV_MAX_MPS)
+               hi=USV_SPEED_MAX_MPS)
         it = self.iterations
         if isinstance(it, bool) or not isinstance(it, int) or not 1 <= it <= 100:
             raise ScenarioError(f"{c}.iterations must be an int in [1, 100], got {it!r}")
