@@ -308,6 +308,13 @@ def test_plot_separation_lines_and_large_n_histogram():
     ys = {round(float(ln.get_ydata()[0]), 6) for ln in fig.axes[0].get_lines()
           if len(set(ln.get_ydata())) == 1}
     assert {6.0, 2.0} <= ys
+    # the min line runs on the median where they coincide (N = 3 in a triangle): drawn
+    # after it and thinner, so both stay visible
+    lines = list(fig.axes[0].get_lines())
+    labels = [ln.get_label() for ln in lines]
+    mn = labels.index("min pairwise separation")
+    md = labels.index("median nearest-neighbour distance")
+    assert mn > md and lines[md].get_linewidth() > lines[mn].get_linewidth()
     big = plot_separation(separation_series(make_result(1000, 50)), eta_m=3.0, collision_m=2.0,
                           dpi=40)
     assert len(big.axes) == 2 and len(big.axes[1].patches) > 0  # histogram bars

@@ -39,12 +39,14 @@ def plot_separation(separation, eta_m: float, collision_m: float, *, figsize=Non
         ax.text(0.5, 0.5, "fewer than two active vehicles: no separation", ha="center",
                 va="center", transform=ax.transAxes)
     else:
-        ax.plot(t, min_sep, color="tab:blue", lw=1.0, label="min pairwise separation")
         top = float(np.nanmax(min_sep))
-        if N > 2:
+        if N > 2:  # drawn first and wider: where every vehicle's nearest neighbour is as
+            # far (a small symmetric swarm) the min line runs on it and both stay visible
             med = np.asarray(separation.median_nn_m, float)
             top = max(top, float(np.nanmax(med)))
-            ax.plot(t, med, color="tab:green", lw=0.9, label="median nearest-neighbour distance")
+            ax.plot(t, med, color="tab:green", lw=3.0, alpha=0.45,
+                    label="median nearest-neighbour distance")
+        ax.plot(t, min_sep, color="tab:blue", lw=1.0, label="min pairwise separation")
         ax.set_ylim(0.0, max(top * 1.1, 2.2 * eta_m))
     ax.axhline(2.0 * eta_m, color="tab:orange", ls="--", lw=1.0,
                label=f"2 eta = {2 * eta_m:g} m (repulsion limit)")
