@@ -63,8 +63,8 @@ def workspace(n: int, comm_state=None):
     candidates and their counts before a new list ((2, N), (N, NEAR_CAP) int32, (N,)
     int64), |v - u^g|^2 of the references by slot (N,), the slots each block of the
     screening loop screens (blocks, SLOT_BLOCK) int32, the filter's scratch
-    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays) and how many slots of
-    each block to screen (blocks,) int64).
+    (:func:`filter_scratch`, blocks x ``FILTER_CAP``: nine arrays) and which slots to
+    screen (N,) bool).
     Allocated once: a step allocates nothing (in a VM each fresh page is a fault)."""
     if comm_state is None:
         comm_state = (np.zeros((n, RING, 6)), np.zeros(n, np.int64), np.zeros(n))
@@ -78,7 +78,7 @@ def workspace(n: int, comm_state=None):
             np.empty((n, 4)), np.zeros(2), np.zeros(n, np.int64), np.empty((2, n)),
             np.empty((n, NEAR_CAP), np.int32), np.empty(n, np.int64), np.empty(n),
             np.empty((nblk, SLOT_BLOCK), np.int32), *filter_scratch(nblk, FILTER_CAP),
-            np.zeros(nblk, np.int64))
+            np.zeros(n, np.bool_))
 
 
 @numba.njit(cache=True)
@@ -642,27 +642,27 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         fs = (ws[27], ws[28], ws[29], ws[30], ws[31], ws[32], ws[33], ws[34], ws[35])
     else:  # more candidates than the work space holds (a dense swarm)
         fs = filter_scratch(nblk, most)
-    counts = ws[36] if fits else np.empty(nblk, np.int64)  # how many of row j to screen
-    for j in numba.prange(nblk):  # the slack-bound test (no branch), by blocks in slot
-        b0 = j * SLOT_BLOCK       # order: each thread streams through a share of slots
+    screen = ws[36] if ws[36].shape[0] >= nf else np.empty(nf, np.bool_)  # slots to screen
+    for k in numba.prange(nf):  # the slack-bound test: no branch, one flat loop (it
+        drop = fall * (spread[k] + big) + 1e-12  # vectorises; nested in a loop over
+        b = bound[k] - drop                      # blocks it did not)
+        f = far[k] - drop
+        b = b if kept else -np.inf
+        f = f if kept else -np.inf
+        a = acts[k]
+        within = a & (b > 0.0) & (dev2[k] <= b * b)  # the screen would find nothing
+        screen[k] = a & (not within)
+        bound[k] = b if within else -np.inf  # a screened slot's is set below
+        far[k] = f if a else -np.inf  # ... which reads this f
+    for jj in numba.prange(nblk):  # the screens, by blocks spread over the threads (they
+        j = (jj * sb) % nblk       # gather where the swarm is tight)
+        b0 = j * SLOT_BLOCK
         cnt = 0
-        for k in range(b0, min(nf, b0 + SLOT_BLOCK)):
-            drop = fall * (spread[k] + big) + 1e-12
-            b = bound[k] - drop if kept else -np.inf
-            f = far[k] - drop if kept else -np.inf
-            e2 = dev2[k]
-            a = acts[k]
-            within = a & (b > 0.0) & (e2 <= b * b)  # the screen would find nothing
-            skip = within | (not a)
+        for k in range(b0, min(nf, b0 + SLOT_BLOCK)):  # block j's slots to screen
             todo[j, cnt] = k
-            cnt += not skip
-            bound[k] = b if within else -np.inf  # a screened slot's is set below
-            far[k] = f if a else -np.inf  # ... which reads this f
-        counts[j] = cnt
-    for jj in numba.prange(nblk):  # the screens it asks for, by blocks spread over the
-        j = (jj * sb) % nblk       # threads (they gather where the swarm is tight)
-        _prefetch_screens(todo[j], counts[j], near, near_n, far, st)
-        for t in range(counts[j]):
+            cnt += screen[k]
+        _prefetch_screens(todo[j], cnt, near, near_n, far, st)
+        for t in range(cnt):
             k = todo[j, t]
             f = far[k]
             rvx = rv[0, perm[k]]
