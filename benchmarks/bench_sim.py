@@ -13,7 +13,7 @@ wall clock, much less the CPU time of this process); threaded times are wall-clo
 the cost of the safety mechanism (issue 10 item 6): the whole step with the barrier filter,
 alone and with reference shaping (the scenario default), against the paper's law with raw
 references, measured in the same run, in interleaved repeats whose median ratio is the
-figure (target: at most +25 % at N = 16384).
+figure (target: at most +25 % at N = 16384), with the ratio of the fastest repeats beside it.
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
@@ -139,9 +139,11 @@ def main(argv=None):
           "CPU; threaded: wall): the barrier filter alone (item 2), and with reference shaping "
           f"(item 3; the scenario default); ideal sensing; {MECH_REPEATS} paired repeats, "
           "medians; ratio = median of the per-repeat ratios, its quartiles beside it (how "
-          "steady the machine was); target: ratio <= 1.25")
+          "steady the machine was), best = ratio of each law's fastest repeat (the least "
+          "disturbed by other jobs); target: ratio <= 1.25")
     print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7} "
-          f"{'quartiles':>11} {'+shaping':>9} {'ratio':>7} {'quartiles':>11}")
+          f"{'quartiles':>11} {'best':>6} {'+shaping':>9} {'ratio':>7} {'quartiles':>11} "
+          f"{'best':>6}")
     for n in [int(s) for s in args.step_sizes.split(",") if s]:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
         sw = SwarmParams(visibility_m=18.0)
@@ -150,8 +152,8 @@ def main(argv=None):
                 clock = time.process_time if th == 1 else time.perf_counter
                 (paper,), bar, shaped = mechanism_ms(path, pos, psi, model, sw, th, clock)
                 label = "1" if th == 1 else str(default_threads)
-                cols = " ".join(f"{m:>8.2f} {r:>6.2f}x {q1:>5.2f}-{q3:<5.2f}"
-                                for m, r, q1, q3 in (bar, shaped))
+                cols = " ".join(f"{m:>8.2f} {r:>6.2f}x {q1:>5.2f}-{q3:<5.2f} {b:>5.2f}x"
+                                for m, r, q1, q3, b in (bar, shaped))
                 print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {cols}", flush=True)
 
 
@@ -211,7 +213,9 @@ def _runner(path, pos, psi, model, sw, threads, clock, barrier: bool = False,
 def mechanism_ms(path, pos, psi, model, sw, threads, clock, repeats=MECH_REPEATS):
     """Whole-step ms of the :data:`LAWS` (paper; barrier; barrier + shaping), as
     :func:`step_ms` but paired, and for each mechanism its ratio to the paper's law and
-    the ratio's quartiles: [(paper ms,), (ms, ratio, q1, q3), (ms, ratio, q1, q3)]. Each
+    the ratio's quartiles, and the ratio of each law's fastest repeat (interference from
+    other jobs only adds time, so the fastest is the least disturbed: ``timeit``'s
+    estimator): [(paper ms,), (ms, ratio, q1, q3, best), (ms, ratio, q1, q3, best)]. Each
     repeat runs every law's STEPS_A runs, then their STEPS_B runs, interleaved, so that a
     repeat's step times were measured within a few seconds of each other and a machine
     whose speed drifts (other jobs, shared caches) slows them alike; a ratio is the median
@@ -225,7 +229,8 @@ def mechanism_ms(path, pos, psi, model, sw, threads, clock, repeats=MECH_REPEATS
     out = [(float(np.median(ms[:, 0])),)]
     for j in range(1, len(runs)):
         q1, med, q3 = np.percentile(ms[:, j] / ms[:, 0], [25, 50, 75])
-        out.append((float(np.median(ms[:, j])), float(med), float(q1), float(q3)))
+        best = float(ms[:, j].min() / ms[:, 0].min())
+        out.append((float(np.median(ms[:, j])), float(med), float(q1), float(q3), best))
     return out
 
 
