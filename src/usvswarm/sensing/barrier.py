@@ -184,19 +184,31 @@ def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
 
 
 @numba.njit(cache=True, inline="always")
-def _slot_pair(mx, my, vix, viy, m, st, vx, vy, ugx, ugy, rng2, lag, gain, base, half, inv_base):
-    """(screened in, kappa key) of the pair of a vehicle (measured mx, my, vix, viy) with the
-    active candidate in slot m of ``st``, for the slot screens: :func:`_maybe_broken` and
-    :func:`_bound_key`."""
+def _slot_key(mx, my, vix, viy, m, st, lag, half, base, inv_base):
+    """:func:`_bound_key` of the pair of a vehicle (measured mx, my, vix, viy) with the
+    candidate in slot m of ``st``, for the slot screens."""
+    return _bound_key(mx - st[m, 0], my - st[m, 1], vix - st[m, 2], viy - st[m, 3], lag, half,
+                      base, inv_base)
+
+
+@numba.njit(cache=True, inline="always")
+def _slot_broken(mx, my, vix, viy, m, st, vx, vy, ugx, ugy, rng2, lag, gain, base):
+    """:func:`_maybe_broken` of the shared half-plane of that pair (an active candidate)."""
     ux = st[m, 2]
     uy = st[m, 3]
-    rx = mx - st[m, 0]
-    ry = my - st[m, 1]
-    wx = vix - ux
-    wy = viy - uy
-    broken = _maybe_broken(rx, ry, wx, wy, ux, uy, 0.0, True, vx, vy, ugx, ugy, rng2, lag, gain,
-                           base, 0.0)
-    return broken, _bound_key(rx, ry, wx, wy, lag, half, base, inv_base)
+    return _maybe_broken(mx - st[m, 0], my - st[m, 1], vix - ux, viy - uy, ux, uy, 0.0, True, vx,
+                         vy, ugx, ugy, rng2, lag, gain, base, 0.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _clear_by_key(vx, vy, ugx, ugy, key):
+    """True if |v - u^g| <= the least kappa (``key``, ``KEY_SCALE`` units) of a slot's
+    candidates: then :func:`_maybe_broken` clears each of them (:func:`_bound_key`), and
+    the screen need not test them (NaN: not clear)."""
+    b = key / KEY_SCALE
+    ex = vx - ugx
+    ey = vy - ugy
+    return (b > 0.0) & (ex * ex + ey * ey <= b * b)
 
 
 #: most candidates a slot may have for a near mask (one bit each, :func:`screen_slots_bound`)
@@ -216,6 +228,9 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
     the candidates whose key is <= t_key, and ``far`` is the least key of the others (the
     clamp if none); while |v - u^g| <= far, only the near ones can be screened in
     (:func:`screen_slots_near`). More than ``NEAR_MAX`` candidates: no split (far = -clamp).
+    The keys come first: a reference within the least of them breaks none
+    (:func:`_clear_by_key`), and only otherwise are the half-planes tested (most screens
+    follow a bound that fell with the swarm's motion, and find it clear again).
     Returns (count screened in, key, far, mask)."""
     mx = st[k, 0]
     my = st[k, 1]
@@ -229,9 +244,7 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
     inv_base = 1.0 / base
     split = hi - lo <= NEAR_MAX
     for q in range(lo, hi):
-        broken, kj = _slot_pair(mx, my, vix, viy, nbr[q], st, vx, vy, ugx, ugy, rng2, lag, gain,
-                                base, half, inv_base)
-        c += broken
+        kj = _slot_key(mx, my, vix, viy, nbr[q], st, lag, half, base, inv_base)
         key = min(key, kj)
         near = kj <= t_key
         far = min(far, np.int32(KEY_CLAMP) if near else kj)
@@ -239,6 +252,10 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
         mask |= np.uint64(near) << np.uint64((q - lo) & (NEAR_MAX - 1))
     if not split:
         far = -np.int32(KEY_CLAMP)
+    if not _clear_by_key(vx, vy, ugx, ugy, key):
+        for q in range(lo, hi):
+            c += _slot_broken(mx, my, vix, viy, nbr[q], st, vx, vy, ugx, ugy, rng2, lag, gain,
+                              base)
     return c, key, far, mask
 
 
@@ -261,7 +278,8 @@ def near_slots(k, lo, mask, nbr, near):
 @numba.njit(cache=True, error_model="numpy")
 def screen_slots_near(k, vx, vy, near, count, st, ugx, ugy, rng2, lag, gain, base):
     """:func:`screen_slots_bound` over the near candidates of slot k only (the slots
-    ``near[k, :count]``, :func:`near_slots`): (count screened in, least key over them)."""
+    ``near[k, :count]``, :func:`near_slots`): (count screened in, least key over them);
+    keys first, as there."""
     mx = st[k, 0]
     my = st[k, 1]
     vix = st[k, 2]
@@ -271,10 +289,11 @@ def screen_slots_near(k, vx, vy, near, count, st, ugx, ugy, rng2, lag, gain, bas
     half = 0.5 * gain
     inv_base = 1.0 / base
     for j in range(count):
-        broken, kj = _slot_pair(mx, my, vix, viy, near[k, j], st, vx, vy, ugx, ugy, rng2, lag,
-                                gain, base, half, inv_base)
-        c += broken
-        key = min(key, kj)
+        key = min(key, _slot_key(mx, my, vix, viy, near[k, j], st, lag, half, base, inv_base))
+    if not _clear_by_key(vx, vy, ugx, ugy, key):
+        for j in range(count):
+            c += _slot_broken(mx, my, vix, viy, near[k, j], st, vx, vy, ugx, ugy, rng2, lag,
+                              gain, base)
     return c, key
 
 
