@@ -529,6 +529,46 @@ def test_new_pair_bound_is_below_every_kappa(reach, w, lag, gain, base, stretch,
         assert key + 1 >= math.floor(k_new * barrier.KEY_SCALE)
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.integers(1, 12), st.integers(0, 2**31), st.floats(0.0, 3.0), st.floats(0.05, 3.0),
+       st.floats(0.01, 6.0), st.floats(0.0, 1.2), st.floats(-math.pi, math.pi))
+def test_slot_screens_that_skip_by_key_count_as_the_half_planes_do(m, seed, lag, gain, base,
+                                                                    frac, a):
+    """The slot screens test the half-planes only when the reference is past the least
+    kappa key of the candidates: the count they return is the brute-force count of
+    _maybe_broken over the same candidates, for references drawn at and around that
+    least kappa (where skipping would first go wrong), and none is broken when skipped."""
+    g = np.random.default_rng(seed)
+    slots = np.empty((m + 1, 4))
+    slots[0] = [0.0, 0.0, *g.normal(0, 0.7, 2)]
+    ang = g.uniform(-math.pi, math.pi, m)
+    dist = g.uniform(0.5, 25.0, m)
+    slots[1:, 0] = dist * np.cos(ang)
+    slots[1:, 1] = dist * np.sin(ang)
+    slots[1:, 2:] = g.normal(0, 0.7, (m, 2))
+    ugx, ugy = g.normal(0, 0.7, 2)
+    rng2 = g.uniform(4.0, 30.0) ** 2
+    half, inv = 0.5 * gain, 1.0 / base
+    keys = [barrier._slot_key(0.0, 0.0, slots[0, 2], slots[0, 3], q, slots, lag, half, base, inv)
+            for q in range(1, m + 1)]
+    kappa = max(min(keys) / barrier.KEY_SCALE, 0.0)
+    vx = ugx + frac * kappa * math.cos(a)
+    vy = ugy + frac * kappa * math.sin(a)
+    brute = sum(barrier._slot_broken(0.0, 0.0, slots[0, 2], slots[0, 3], q, slots, vx, vy, ugx,
+                                     ugy, rng2, lag, gain, base) for q in range(1, m + 1))
+    if barrier._clear_by_key(vx, vy, ugx, ugy, min(keys)):
+        assert brute == 0
+    near = np.arange(1, m + 1, dtype=np.int32)[None, :]
+    near = np.vstack([near, near])
+    c, key = barrier.screen_slots_near(0, vx, vy, near, m, slots, ugx, ugy, rng2, lag, gain,
+                                       base)
+    assert (c, key) == (brute, min(keys))
+    nbr = np.arange(1, m + 1, dtype=np.int64)
+    c, key, _, _ = barrier.screen_slots_bound(0, vx, vy, 0, m, nbr, slots, ugx, ugy, rng2, lag,
+                                              gain, base, np.int32(0))
+    assert (c, key) == (brute, min(keys))
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.integers(2, 120), st.integers(0, 2**31), st.floats(0.0, 2.0))
 def test_barrier_on_the_verlet_list_equals_the_csr_list(n, seed, predict):
