@@ -518,12 +518,15 @@ def _dev2(vx, vy, ugx, ugy):
 
 
 @numba.njit(cache=True, inline="always")
-def _prefetch_screens(todo, cnt, near, near_n, far, st):
+def _prefetch_screens(todo, cnt, near, near_n, far, st, perm, rv):
     """Ask for what the screens of one block read (:func:`prefetch`), before the first:
     each listed slot's (``todo[:cnt]``) near candidates, count, far bound and state row,
-    then the state rows of its near candidates (the slots its near row names, whatever
-    screen the slot gets: a row not yet stored names slots all the same). A screen's time
-    is that of its scattered loads; asked for together, they overlap."""
+    then its reference by vehicle (``rv`` at ``perm[k]``) and the state rows of its near
+    candidates (the slots its near row names, whatever screen the slot gets: a row not yet
+    stored names slots all the same). A screen's time is that of its scattered loads;
+    asked for together, they overlap."""
+    rvx = rv[0]
+    rvy = rv[1]
     for t in range(cnt):
         k = todo[t]
         prefetch(near, k)
@@ -532,6 +535,8 @@ def _prefetch_screens(todo, cnt, near, near_n, far, st):
         prefetch(st, k)
     for t in range(cnt):
         k = todo[t]
+        prefetch(rvx, perm[k])
+        prefetch(rvy, perm[k])
         for q in range(min(max(near_n[k], 0), NEAR_CAP)):
             prefetch(st, near[k, q])
 
@@ -661,7 +666,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         for k in range(b0, min(nf, b0 + SLOT_BLOCK)):  # block j's slots to screen
             todo[j, cnt] = k
             cnt += screen[k]
-        _prefetch_screens(todo[j], cnt, near, near_n, far, st)
+        _prefetch_screens(todo[j], cnt, near, near_n, far, st, perm, rv)
         for t in range(cnt):
             k = todo[j, t]
             f = far[k]
