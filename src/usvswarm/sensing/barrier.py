@@ -201,14 +201,26 @@ def _slot_broken(mx, my, vix, viy, m, st, vx, vy, ugx, ugy, rng2, lag, gain, bas
 
 
 @numba.njit(cache=True, inline="always")
+def deviation2(vx, vy, ugx, ugy):
+    """|v - u^g|^2 of a reference v: what the slack bounds are tested against."""
+    ex = vx - ugx
+    ey = vy - ugy
+    return ex * ex + ey * ey
+
+
+@numba.njit(cache=True, inline="always")
+def within_bound(e2, b):
+    """True if |v - u^g| <= b (m/s) for ``e2`` = :func:`deviation2` and a positive bound b
+    (a least kappa: then no half-plane it bounds is screened in; NaN: not within)."""
+    return (b > 0.0) & (e2 <= b * b)
+
+
+@numba.njit(cache=True, inline="always")
 def _clear_by_key(vx, vy, ugx, ugy, key):
     """True if |v - u^g| <= the least kappa (``key``, ``KEY_SCALE`` units) of a slot's
     candidates: then :func:`_maybe_broken` clears each of them (:func:`_bound_key`), and
     the screen need not test them (NaN: not clear)."""
-    b = key / KEY_SCALE
-    ex = vx - ugx
-    ey = vy - ugy
-    return (b > 0.0) & (ex * ex + ey * ey <= b * b)
+    return within_bound(deviation2(vx, vy, ugx, ugy), key / KEY_SCALE)
 
 
 #: most candidates a slot may have for a near mask (one bit each, :func:`screen_slots_bound`)

@@ -29,12 +29,14 @@ from usvswarm.sensing.barrier import (
     SCREEN_TOL,
     barrier_terms,
     constraints,
+    deviation2,
     near_slots,
     project,
     screen_slots,
     screen_slots_bound,
     screen_slots_near,
     violated,
+    within_bound,
 )
 from usvswarm.sensing.comm import RING, broadcast, perceive
 from usvswarm.sensing.neighbours import csr_within, moved_apart
@@ -338,7 +340,7 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, r
         st[k, 2] = u
         st[k, 3] = v
         acts[k] = active[i]
-        dev2[k] = _dev2(rvx[i], rvy[i], ugx, ugy)
+        dev2[k] = deviation2(rvx[i], rvy[i], ugx, ugy)
     return big
 
 
@@ -510,14 +512,6 @@ def block_stride(nblk):
 
 
 @numba.njit(cache=True, inline="always")
-def _dev2(vx, vy, ugx, ugy):
-    """|v - u^g|^2 of a reference v: what the slack bounds are tested against."""
-    ex = vx - ugx
-    ey = vy - ugy
-    return ex * ex + ey * ey
-
-
-@numba.njit(cache=True, inline="always")
 def _prefetch_screens(todo, cnt, near, near_n, far, st, perm, rv):
     """Ask for what the screens of one block read (:func:`prefetch`), before the first:
     each listed slot's (``todo[:cnt]``) near candidates, count, far bound and state row,
@@ -655,7 +649,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
         b = b if kept else -np.inf
         f = f if kept else -np.inf
         a = acts[k]
-        within = a & (b > 0.0) & (dev2[k] <= b * b)  # the screen would find nothing
+        within = a & within_bound(dev2[k], b)  # the screen would find nothing
         screen[k] = a & (not within)
         bound[k] = b if within else -np.inf  # a screened slot's is set below
         far[k] = f if a else -np.inf  # ... which reads this f
@@ -675,7 +669,7 @@ def barrier_stage_slots(meas, vel, active, ugx, ugy, cur, comp, perm, ptr, pmid,
             e2 = dev2[k]
             lo = ptr[k]
             hi = pend[k]
-            if (f > 0.0) & (e2 <= f * f):  # only a near candidate can be screened in
+            if within_bound(e2, f):  # only a near candidate can be screened in
                 c, key = screen_slots_near(k, rvx, rvy, near, near_n[k], st, ugx, ugy, rng2,
                                            lag, gain, base)
                 bound[k] = min(key / KEY_SCALE, f)
