@@ -271,6 +271,9 @@ class Scenario:
             self.swarm.barrier.check_step(self.sim.dt_s, "swarm.barrier.gain_1ps", "sim.dt_s")
         self.vehicle.reference.check_step(self.sim.dt_s, "vehicle.reference.omega_radps",
                                           "sim.dt_s")
+        if self.vehicle.model is VehicleModel.OTTER:
+            self.vehicle.otter.check_step(self.sim.dt_s, "vehicle.otter.max_substep_s",
+                                          "sim.dt_s")
         if self.sim.gps_noise_m > 0 and self.sensing.gnss_noise_m > 0:
             raise ScenarioError(
                 "give the GNSS error once: [sensing] gnss_noise_m (sim.gps_noise_m is its "

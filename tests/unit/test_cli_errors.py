@@ -193,6 +193,13 @@ _SMALL = ('[map]\nsource = "open-water"\nsize_px = [100, 100]\nresolution_m = 2.
     ("[current]\neast_mps = -1e300\n", ("current", "1e+300 m/s is more than 12 m/s")),
     ("[current]\nnorth_mps = nan\n", ("current.north_mps", "expected a finite number")),
     ("[guidance]\nspeed_mps = 1e300\n", ("guidance", "speed_mps must be <= 100 m/s")),
+    # found by fuzzing: 10^8 Otter sub-steps per step, a run that never ends
+    ("[vehicle.otter]\nmax_substep_s = 1e-9\n",
+     ("sim.dt_s / vehicle.otter.max_substep_s", "1e+08 sub-steps", "10,000", "1e-05 s")),
+    ("[sim]\ndt_s = 1e4\nt_max_s = 1e5\nrecord_dt_s = 1e4\n[swarm]\nsafety = \"paper\"\n"
+     "[vehicle.reference]\nenabled = false\n", ("sim.dt_s", "5e+05 sub-steps")),
+    ("[vehicle.otter]\ncrossflow_strips = 100000000\n",
+     ("vehicle.otter", "crossflow_strips", "[0, 1000]", "100000000")),
 ])
 def test_absurd_numbers_are_one_line(tmp_path, section, needles):
     text = _SMALL + section if section else _SMALL.replace("resolution_m = 2.0",

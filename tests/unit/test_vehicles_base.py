@@ -59,6 +59,8 @@ def test_params_validation_names_field():
         OtterParams(propeller_time_constant_s=0.0)
     with pytest.raises(ScenarioError, match="crossflow_strips"):
         OtterParams(crossflow_strips=-1)
+    with pytest.raises(ScenarioError, match="crossflow_strips"):
+        OtterParams(crossflow_strips=10**6)
     with pytest.raises(UsvSwarmError):
         OtterParams(speed_kp_1ps=float("nan"))
 
@@ -242,3 +244,22 @@ def test_step_is_vectorised_and_fast(model):
         vehicle_step(int(model), st, *args)
     per_step = (time.perf_counter() - t0) / 200
     assert per_step < 2e-3, f"{per_step * 1e3:.3f} ms per step for N = 300"
+
+
+def test_otter_substeps_per_step_are_bounded():
+    """dt / max_substep above MAX_SUBSTEPS is refused (a run that would never end), and the
+    simulation refuses it too, before its first step."""
+    from usvswarm.params.vehicles import MAX_SUBSTEPS
+
+    p = OtterParams(max_substep_s=1e-3)
+    p.check_step(MAX_SUBSTEPS * 1e-3)
+    with pytest.raises(ScenarioError, match=r"sub-steps per step"):
+        p.check_step(MAX_SUBSTEPS * 1e-3 * 1.001)
+    from usvswarm.planning.paths import SplinePath
+    from usvswarm.sim.engine import SimConfig, simulate
+
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [100.0, 0.0]]))
+    with pytest.raises(ScenarioError, match="max_substep_s"):
+        simulate(path, None, np.zeros((1, 2)), np.zeros(1), vehicle="otter",
+                 vehicle_params=OtterParams(max_substep_s=1e-9),
+                 config=SimConfig(t_max_s=1.0))

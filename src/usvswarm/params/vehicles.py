@@ -26,6 +26,8 @@ __all__ = [
     "OtterParams",
     "G_MPS2",
     "KNOT_MPS",
+    "MAX_SUBSTEPS",
+    "MAX_STRIPS",
 ]
 
 
@@ -97,6 +99,12 @@ class KinematicParams:
 
 
 # ------------------------------------------------------------------ Otter (3-DOF)
+#: most sub-steps one simulation step may take (dt_s / max_substep_s): 10^4 is 10 us sub-steps
+#: at dt = 0.1 s, far finer than the Otter's fastest time constant (T_n = 0.1 s); more only
+#: makes a run that never ends
+MAX_SUBSTEPS = 10_000
+#: most cross-flow strips (the exact integral is the default; PVS sums 21 points)
+MAX_STRIPS = 1000
 G_MPS2 = 9.81  # acceleration of gravity (m/s^2), PVS
 KNOT_MPS = 0.5144  # 1 knot in m/s as used by PVS (Umax = 6 * 0.5144)
 
@@ -169,8 +177,22 @@ class OtterParams:
         names = [f.name for f in fields(self) if f.name != "crossflow_strips"]
         _check_positive(self, names)
         strips = self.crossflow_strips
-        if isinstance(strips, bool) or not isinstance(strips, (int, np.integer)) or strips < 0:
-            raise ScenarioError(f"OtterParams.crossflow_strips must be an int >= 0, got {strips!r}")
+        if (isinstance(strips, bool) or not isinstance(strips, (int, np.integer))
+                or not 0 <= strips <= MAX_STRIPS):
+            raise ScenarioError(f"OtterParams.crossflow_strips must be an int in [0, {MAX_STRIPS}], "
+                                f"got {strips!r}")
+
+    def check_step(self, dt_s: float, key: str = "OtterParams.max_substep_s",
+                   dt_key: str = "dt_s") -> None:
+        """Raise :class:`ScenarioError` (naming ``key`` and ``dt_key``) if a step of
+        ``dt_s`` would take more than ``MAX_SUBSTEPS`` sub-steps of at most
+        ``max_substep_s`` (the integration of :func:`usvswarm.vehicles.dynamic.otter_step`)."""
+        n = dt_s / self.max_substep_s
+        if not n <= MAX_SUBSTEPS:
+            raise ScenarioError(
+                f"{dt_key} / {key} = {dt_s:g} / {self.max_substep_s:g} s is {n:.3g} sub-steps "
+                f"per step, more than the {MAX_SUBSTEPS:,} a step may take: raise {key} to at "
+                f"least {dt_s / MAX_SUBSTEPS:g} s or lower {dt_key}")
 
     # ---- derived quantities (F21 Ch. 3-6; values follow PVS otter.py) ----
     @property

@@ -52,7 +52,7 @@ from usvswarm.params.guidance import SW_SPEED_MAX, SW_SPEED_MIN
 from usvswarm.params.reference import RF_ON, RF_PREDICT, ReferenceParams
 from usvswarm.params.sensing import BarrierParams, SensingParams
 from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
-from usvswarm.params.vehicles import VehicleModel
+from usvswarm.params.vehicles import OtterParams, VehicleModel
 from usvswarm.sensing.stage import F_BARRIER, F_PERCEIVE, no_lists
 from usvswarm.sim.result import SimResult
 from usvswarm.sim.setup import copy_sens as _copy_sens
@@ -285,6 +285,8 @@ def simulate(
         barrier.check_step(dt)
     if reference is not None:
         reference.check_step(dt)
+    if model is VehicleModel.OTTER:
+        (vehicle_params or OtterParams()).check_step(dt)
     n_total = int(math.ceil(config.t_max_s / dt - 1e-9))
     if n_total > MAX_STEPS:
         raise SimulationError(
