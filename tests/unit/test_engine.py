@@ -28,6 +28,26 @@ def test_white_and_gauss_markov_noise_statistics():
     assert seam < 6 * np.abs(np.diff(e1, axis=0)).std()
 
 
+@pytest.mark.parametrize("tau_s", [0.1, 1.0])
+def test_gauss_markov_is_stationary_from_its_first_sample(tau_s):
+    """Across many vehicles (an ensemble) the first samples already have std sigma: the
+    process starts in its stationary law (a first sample of std sigma sqrt(2 - a^2) would
+    read 1.29 sigma at tau = dt)."""
+    e = gps_noise(np.random.default_rng(3), 3, 200_000, 1.0, tau_s, 0.1)
+    for k in range(3):
+        assert e[k].std() == pytest.approx(1.0, rel=0.01)
+
+
+@pytest.mark.parametrize("tau_s", [1e-9, 1e-300])
+def test_gauss_markov_far_below_the_step_is_white_noise(tau_s):
+    """A correlation time far below dt (exp(-dt/tau) = 0) is white noise, not NaN (fuzzing
+    found a non-finite state)."""
+    e = gps_noise(np.random.default_rng(4), 2000, 50, 1.0, tau_s, 0.1)
+    assert np.isfinite(e).all()
+    assert e.std() == pytest.approx(1.0, rel=0.02)
+    assert abs(np.mean(e[1:] * e[:-1])) < 0.02
+
+
 @pytest.mark.parametrize("formation", list(Formation))
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 16])
 def test_formations_are_centred_on_the_start_and_spaced(formation, n):

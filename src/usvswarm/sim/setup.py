@@ -28,7 +28,8 @@ def gps_noise(rng: np.random.Generator, n_steps: int, n: int, sigma_m: float, ta
     """(n_steps, n, 2) position errors, m: white, or Gauss-Markov continuing ``previous``.
 
     Gauss-Markov: e[k] = a e[k-1] + sqrt(1 - a^2) sigma w[k], a = exp(-dt/tau), stationary with
-    standard deviation sigma (the first sample is drawn from the stationary law).
+    standard deviation sigma: without ``previous``, e[-1] is drawn from the stationary law,
+    so every e[k] has it (a tau far below dt makes a = 0: white noise).
     """
     w = rng.normal(0.0, sigma_m, (n_steps, n, 2))
     if tau_s <= 0:
@@ -37,7 +38,7 @@ def gps_noise(rng: np.random.Generator, n_steps: int, n: int, sigma_m: float, ta
 
     a = math.exp(-dt_s / tau_s)
     if previous is None:
-        previous = rng.normal(0.0, sigma_m, (n, 2)) / a  # so that e[0] is stationary
+        previous = rng.normal(0.0, sigma_m, (n, 2))  # e[-1], stationary
     zi = (a * previous)[None]
     e, _ = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], w, axis=0, zi=zi)
     return e
