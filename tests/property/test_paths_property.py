@@ -32,7 +32,11 @@ def test_spline_arc_length_property(pts):
     h = 1e-3
     s = np.linspace(h, p.length - h, 4001)
     d = (p.position(s + h) - p.position(s - h)) / (2 * h)
-    np.testing.assert_allclose(np.hypot(d[:, 0], d[:, 1]), 1.0, atol=1e-4)
+    # unit speed; a central difference of a unit-speed curve reads sin(kappa h) / (kappa h)
+    # ~ 1 - (kappa h)^2 / 6, not 1, where it turns sharply (hypothesis found a 3.6 cm radius
+    # near a waypoint: 1.3e-4 below 1 at h = 1 mm): allowed twice that
+    fd = (h * p.curvature(s)) ** 2 / 3
+    assert np.all(np.abs(np.hypot(d[:, 0], d[:, 1]) - 1.0) <= 1e-4 + fd)
     np.testing.assert_allclose(p.position([0.0, p.length]), pts[[0, -1]], atol=1e-8)
     np.testing.assert_allclose(p.position(p.knot_s), pts, atol=1e-8)
     # length >= chord polyline length (a curve through the points is never shorter)
