@@ -216,6 +216,12 @@ def test_cli_replay(tmp_path, run_folder):
     assert page_data(run / "replay.html")["n"] == 3
     (run / "plan.json").write_text("{not json")
     _one_line_error(_cli("replay", str(run)), "plan.json", "invalid JSON")
+    # found by fuzzing run folders: an empty map.npy ended as "internal error" (exit 1)
+    (run / "plan.json").unlink()
+    (run / "map.npy").write_bytes(b"")
+    _one_line_error(_cli("replay", str(run)), "map.npy", "not a readable .npy array")
+    np.save(run / "map.npy", np.zeros((2, 3, 4), bool))
+    _one_line_error(_cli("replay", str(run)), "map.npy", "2-D")
 
 
 def test_report_links_the_replay_and_tables_per_vehicle(tmp_path):

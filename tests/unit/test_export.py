@@ -437,6 +437,9 @@ def test_missing_run_folder(tmp_path):
     (lambda d: (d / "path.csv").write_text("s_m,x_m\n0,1\n"), r"path\.csv: missing column"),
     (lambda d: (d / "trajectories.csv").write_text("t,vehicle,x_m,y_m\n"), "no rows"),
     (lambda d: (d / "scenario.toml").write_text("x = = 1"), r"scenario\.toml: invalid TOML"),
+    # a file cut short (pandas pads the last row with NaN): found by fuzzing run folders
+    (lambda d: _cut((d / "trajectories.csv"), 0.6), r"trajectories\.csv: the last row has"),
+    (lambda d: _cut((d / "path.csv"), 0.5), r"path\.csv: the last row has"),
 ])
 def test_broken_run_folder(tmp_path, breakage, pattern):
     _write_run(tmp_path)
@@ -445,6 +448,14 @@ def test_broken_run_folder(tmp_path, breakage, pattern):
         export_run(tmp_path)
     assert "\n" not in str(exc.value)
     assert not (tmp_path / "export").exists()
+
+
+def _cut(path: Path, fraction: float):
+    """Cut ``path`` at ``fraction`` of its size, inside a row (after its first field)."""
+    b = path.read_bytes()
+    k = int(len(b) * fraction)
+    k = b.index(b",", b.rindex(b"\n", 0, k)) + 1  # keep one field of the row
+    path.write_bytes(b[:k])
 
 
 def _edit_plan(d: Path, fn):

@@ -69,7 +69,32 @@ def read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...] 
         fail(path, f"missing column(s) {', '.join(missing)}")
     if len(df) == 0:
         fail(path, "no rows")
+    short = _short_last_row(path)
+    if short is not None:
+        fail(path, f"the last row has {short[0]} of the header's {short[1]} fields (a truncated "
+                   "file?)")
     return df
+
+
+def _short_last_row(path: Path, tail_bytes: int = 65536):
+    """(fields, header fields) if the CSV's last row has fewer fields than its header (a
+    file cut short: pandas would pad the row with NaN), else None; quoted text is not
+    counted (a comma in quotes is no separator), so such files are not checked."""
+    try:
+        with open(path, "rb") as f:
+            header = f.readline()
+            f.seek(0, 2)
+            size = f.tell()
+            f.seek(max(0, size - tail_bytes))
+            tail = f.read()
+    except OSError:
+        return None
+    rows = [ln for ln in tail.splitlines() if ln.strip()]
+    if size <= len(header) or not rows or b'"' in header or b'"' in rows[-1]:
+        return None
+    n_head = header.count(b",") + 1
+    n_last = rows[-1].count(b",") + 1
+    return (n_last, n_head) if n_last < n_head else None
 
 
 def numeric_column(df, col: str, path: Path, finite: bool = False) -> np.ndarray:

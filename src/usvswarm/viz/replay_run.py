@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from usvswarm.errors import ExportError
+from usvswarm.errors import ExportError, MapError
 from usvswarm.export.rundir import fail as _fail
 from usvswarm.export.rundir import numeric_column as _numeric
 from usvswarm.export.rundir import read_json, read_table, read_toml
+from usvswarm.maps.raster import read_npy
 
 
 @dataclass
@@ -105,12 +106,10 @@ def _read_map(run_dir: Path, plan: dict, scenario: dict):
     npy = run_dir / "map.npy"
     if not npy.is_file():
         return None, None
-    try:
-        land = np.load(npy, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        _fail(npy, f"cannot be read as a .npy array ({exc})")
-    if land.ndim != 2 or min(land.shape) < 1:
-        _fail(npy, f"expected a 2-D land mask, got shape {land.shape}")
+    try:  # the map reader's checks: readable, 2-D, within the cell limit, 0/1 values
+        land = read_npy(npy)
+    except MapError as exc:
+        raise ExportError(str(exc)) from None
     m = plan.get("map") if isinstance(plan.get("map"), dict) else {}
     res = m.get("resolution_m", plan.get("resolution_m"))
     if res is None:
