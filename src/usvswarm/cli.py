@@ -115,6 +115,10 @@ def _run_and_report(sc, args) -> int:
     from usvswarm.pipeline import run_scenario
 
     out = Path(args.out) if args.out else _default_out()
+    if _kernels_not_cached():
+        print("usvswarm: compiling the simulation kernels (the first run after an install or "
+              "upgrade: about 3 minutes on 2 cores; later runs load them from the cache)",
+              file=sys.stderr, flush=True)
     bar = None
     if _progress_enabled(args):
         from tqdm import tqdm
@@ -170,6 +174,17 @@ def _summary(sc, m: dict, out: Path, report: bool) -> str:
                         f"{m['ship_collisions']}  ship near misses {m['ship_near_misses']}  "
                         f"COLREGs compliant {ok}/{len(m['ships'])}")
     return "\n".join(lines)
+
+
+def _kernels_not_cached() -> bool:
+    """True if the serial step loop has no valid entry in numba's cache (so this run
+    compiles it: say so before a silent wait); False when unknown (numba internals)."""
+    try:
+        from usvswarm.sim.engine import KERNELS
+
+        return not KERNELS[0]._cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 - a note only
+        return False
 
 
 def _compile_note() -> str:

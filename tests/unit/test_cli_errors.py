@@ -273,3 +273,22 @@ def test_summary_names_report_only_when_written(tmp_path):
     res = run_scenario_text(tmp_path, _SMALL)
     assert res.returncode == 0, res.stderr
     assert "outputs in" in res.stdout and "report.html" not in res.stdout
+
+
+# ------------------------------------------------------------------ the first run's note
+def test_cold_kernel_cache_is_announced_before_the_run(tmp_path, monkeypatch, capsys):
+    """A run that will compile the step loop says so on stderr before the silent wait (the
+    first run after an install takes minutes); a fresh interpreter with an empty numba
+    cache folder sees a cold cache."""
+    code = "from usvswarm.cli import _kernels_not_cached as f; print(f())"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "nc")})
+    assert res.stdout.strip() == "True", res.stderr
+    from usvswarm import cli
+
+    monkeypatch.setattr(cli, "_kernels_not_cached", lambda: True)
+    f = tmp_path / "s.toml"
+    f.write_text(_SMALL + "[sim]\nt_max_s = 5.0\n[initial]\nn_vehicles = 2\n")
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "compiling the simulation kernels" in err and "later runs load them" in err
