@@ -118,6 +118,10 @@ def test_constant_course_ship_and_one_way_route():
     ({"beam_m": -1.0}, "ship 'x': beam_m must be > 0"),
     ({"speed_mps": -0.1}, "ship 'x': speed_mps must be >= 0"),
     ({"start_m": None, "waypoints_m": None}, "ship 'x': give waypoints"),
+    # found by fuzzing: a 1e30 m hull overflowed the domain geometry (RuntimeWarnings)
+    ({"length_m": 1e30}, "ship 'x': length_m must be <= 1000, got 1e"),
+    ({"beam_m": 2000.0}, "ship 'x': beam_m must be <= 1000"),
+    ({"speed_mps": 1e300}, "ship 'x': speed_mps must be <= 100"),
 ])
 def test_ship_spec_errors_name_ship_and_key(kw, match):
     base = {"name": "x", "length_m": 10.0, "beam_m": 3.0, "speed_mps": 1.0, "start_m": (0.0, 0.0),
@@ -126,6 +130,18 @@ def test_ship_spec_errors_name_ship_and_key(kw, match):
     with pytest.raises(ValueError, match=match):
         ShipSpec(**base)
     assert ShipSpec("anchored", 10.0, 3.0, 0.0, start_m=(0.0, 0.0)).speed_mps == 0.0
+
+
+@pytest.mark.parametrize("kw, match", [
+    # found by fuzzing: numpy's "Maximum allowed size exceeded" and a 2 TiB allocation
+    ({"horizon_s": 1e30}, r"horizon_s / horizon_step_s = 1e\+30 / 5 s is 2e\+29 prediction"),
+    ({"horizon_step_s": 1e-9}, "3e\\+11 prediction samples, more than 10,000"),
+    ({"course_offsets_deg": tuple(0.001 * i for i in range(5000))},
+     "5000 x 3 = 15,000 candidate manoeuvres"),
+])
+def test_traffic_section_bounds_the_sbmpc_grid(kw, match):
+    with pytest.raises(ValueError, match=match):
+        TrafficSection(**kw)
 
 
 def test_traffic_section_defaults_cite_sbmpc_grid():

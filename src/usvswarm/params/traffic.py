@@ -17,6 +17,16 @@ from dataclasses import dataclass
 Point = tuple[float, float]
 
 
+#: largest hull a ship may have, length or beam (m): the largest ships afloat are ~460 m long
+MAX_SHIP_SIZE_M = 1000.0
+#: fastest a ship may go (m/s), as the swarm's own cruise speed (guidance.speed_mps)
+MAX_SHIP_SPEED_MPS = 100.0
+#: most samples of the SB-MPC prediction horizon (horizon_s / horizon_step_s; 60 by default)
+MAX_HORIZON_SAMPLES = 10_000
+#: most SB-MPC candidate manoeuvres (course offsets x speed factors; 39 by default)
+MAX_CANDIDATES = 10_000
+
+
 def _pos(name: str, key: str, v, *, strict: bool = True) -> None:
     ok = v is not None and math.isfinite(v) and (v > 0 if strict else v >= 0)
     if not ok:
@@ -61,6 +71,10 @@ class ShipSpec:
         _pos(n, "length_m", self.length_m)
         _pos(n, "beam_m", self.beam_m)
         _pos(n, "speed_mps", self.speed_mps, strict=False)
+        for key, top in (("length_m", MAX_SHIP_SIZE_M), ("beam_m", MAX_SHIP_SIZE_M),
+                         ("speed_mps", MAX_SHIP_SPEED_MPS)):
+            if getattr(self, key) > top:
+                raise ValueError(f"ship {n!r}: {key} must be <= {top:g}, got {getattr(self, key)!r}")
         _pos(n, "depart_s", self.depart_s, strict=False)
         if self.repeat_s is not None:
             _pos(n, "repeat_s", self.repeat_s)
@@ -174,6 +188,11 @@ class TrafficSection:
                 raise ValueError(f"{key} must be >= 0, got {v!r}")
         if self.horizon_step_s > self.horizon_s:
             raise ValueError(f"horizon_step_s must be <= horizon_s, got {self.horizon_step_s!r}")
+        samples = self.horizon_s / self.horizon_step_s
+        if samples > MAX_HORIZON_SAMPLES:
+            raise ValueError(f"horizon_s / horizon_step_s = {self.horizon_s:g} / "
+                             f"{self.horizon_step_s:g} s is {samples:.3g} prediction samples, more "
+                             f"than {MAX_HORIZON_SAMPLES:,}: shorten the horizon or coarsen its step")
         if not self.course_offsets_deg or any(abs(c) > 180 for c in self.course_offsets_deg):
             raise ValueError(f"course_offsets_deg must be a non-empty list within +/-180, got "
                              f"{list(self.course_offsets_deg)!r}")
@@ -184,6 +203,11 @@ class TrafficSection:
                              f"{list(self.speed_factors)!r}")
         if 1.0 not in self.speed_factors:
             raise ValueError("speed_factors must contain 1 (cruise speed)")
+        cands = len(self.course_offsets_deg) * len(self.speed_factors)
+        if cands > MAX_CANDIDATES:
+            raise ValueError(f"course_offsets_deg x speed_factors = {len(self.course_offsets_deg)} "
+                             f"x {len(self.speed_factors)} = {cands:,} candidate manoeuvres, more "
+                             f"than {MAX_CANDIDATES:,}")
         names = [s.name for s in self.ships]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
