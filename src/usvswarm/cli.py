@@ -117,7 +117,7 @@ def _run_and_report(sc, args) -> int:
     out = Path(args.out) if args.out else _default_out()
     if _kernels_not_cached():
         print("usvswarm: compiling the simulation kernels (the first run after an install or "
-              "upgrade: about 3 minutes on 2 cores; later runs load them from the cache)",
+              "upgrade: 2-3 minutes on 2 cores; later runs load them from the cache)",
               file=sys.stderr, flush=True)
     bar = None
     if _progress_enabled(args):
