@@ -115,10 +115,10 @@ def _run_and_report(sc, args) -> int:
     from usvswarm.pipeline import run_scenario
 
     out = Path(args.out) if args.out else _default_out()
-    if _kernels_not_cached():
+    if _kernels_not_cached():  # on stdout: stderr is the one line of an error, if one follows
         print("usvswarm: compiling the simulation kernels (the first run after an install or "
               "upgrade: 2-3 minutes on 2 cores; later runs load them from the cache)",
-              file=sys.stderr, flush=True)
+              flush=True)
     bar = None
     if _progress_enabled(args):
         from tqdm import tqdm

@@ -277,9 +277,9 @@ def test_summary_names_report_only_when_written(tmp_path):
 
 # ------------------------------------------------------------------ the first run's note
 def test_cold_kernel_cache_is_announced_before_the_run(tmp_path, monkeypatch, capsys):
-    """A run that will compile the step loop says so on stderr before the silent wait (the
-    first run after an install takes minutes); a fresh interpreter with an empty numba
-    cache folder sees a cold cache."""
+    """A run that will compile the step loop says so before the silent wait (the first run
+    after an install takes minutes), on stdout: a bad input still ends with one line on
+    stderr; a fresh interpreter with an empty numba cache folder sees a cold cache."""
     code = "from usvswarm.cli import _kernels_not_cached as f; print(f())"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300, env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "nc")})
@@ -290,5 +290,11 @@ def test_cold_kernel_cache_is_announced_before_the_run(tmp_path, monkeypatch, ca
     f = tmp_path / "s.toml"
     f.write_text(_SMALL + "[sim]\nt_max_s = 5.0\n[initial]\nn_vehicles = 2\n")
     assert cli.main(["run", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
-    err = capsys.readouterr().err
-    assert "compiling the simulation kernels" in err and "later runs load them" in err
+    out = capsys.readouterr().out
+    assert "compiling the simulation kernels" in out and "later runs load them" in out
+    # an error found after the note (in planning): still one line on stderr
+    f.write_text(_SMALL.replace("[180.0, 100.0]", "[1e6, 100.0]"))
+    assert cli.main(["run", str(f), "--out", str(tmp_path / "o2"), "--no-progress"]) == 2
+    cap = capsys.readouterr()
+    err = [ln for ln in cap.err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "compiling" in cap.out, (err, cap.out)
