@@ -27,11 +27,13 @@ MAX_HORIZON_SAMPLES = 10_000
 MAX_CANDIDATES = 10_000
 
 
-def _pos(name: str, key: str, v, *, strict: bool = True) -> None:
+def _pos(name: str, key: str, v, *, strict: bool = True, top: float | None = None) -> None:
     ok = v is not None and math.isfinite(v) and (v > 0 if strict else v >= 0)
     if not ok:
         rel = "> 0" if strict else ">= 0"
         raise ValueError(f"ship {name!r}: {key} must be {rel}, got {v!r}")
+    if top is not None and v > top:
+        raise ValueError(f"ship {name!r}: {key} must be <= {top:g}, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -68,13 +70,9 @@ class ShipSpec:
         n = self.name
         if not n.strip():
             raise ValueError("ship name must not be empty")
-        _pos(n, "length_m", self.length_m)
-        _pos(n, "beam_m", self.beam_m)
-        _pos(n, "speed_mps", self.speed_mps, strict=False)
-        for key, top in (("length_m", MAX_SHIP_SIZE_M), ("beam_m", MAX_SHIP_SIZE_M),
-                         ("speed_mps", MAX_SHIP_SPEED_MPS)):
-            if getattr(self, key) > top:
-                raise ValueError(f"ship {n!r}: {key} must be <= {top:g}, got {getattr(self, key)!r}")
+        _pos(n, "length_m", self.length_m, top=MAX_SHIP_SIZE_M)
+        _pos(n, "beam_m", self.beam_m, top=MAX_SHIP_SIZE_M)
+        _pos(n, "speed_mps", self.speed_mps, strict=False, top=MAX_SHIP_SPEED_MPS)
         _pos(n, "depart_s", self.depart_s, strict=False)
         if self.repeat_s is not None:
             _pos(n, "repeat_s", self.repeat_s)
