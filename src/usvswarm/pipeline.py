@@ -58,7 +58,11 @@ def resolve_point(grid: GridMap, what: str, m=None, px=None, lonlat=None):
         x, y = grid.px_to_xy(px[0], px[1])
         return float(x), float(y)
     if lonlat is not None:
-        x, y = grid.lonlat_to_xy(lonlat[0], lonlat[1])
+        lon, lat = float(lonlat[0]), float(lonlat[1])
+        if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
+            raise ScenarioError(f"planner.{what}_lonlat: ({lon!r}, {lat!r}) is not a longitude "
+                                "in -180..180 and a latitude in -90..90 degrees")
+        x, y = grid.lonlat_to_xy(lon, lat)
         return float(x), float(y)
     raise ScenarioError(f"planner.{what}: give {what}_m, {what}_px or {what}_lonlat")
 

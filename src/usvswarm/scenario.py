@@ -22,7 +22,14 @@ from usvswarm.params.guidance import SwarmParams, VirtualTargetParams
 from usvswarm.params.planning import SAFETY_M_DEFAULT
 from usvswarm.params.reference import ReferenceParams
 from usvswarm.params.sensing import SafetyLaw, SensingParams
-from usvswarm.params.sim import MAX_EXTENT_M, MAX_STEPS, MAX_VEHICLES, Formation, SimConfig
+from usvswarm.params.sim import (
+    MAX_EXTENT_M,
+    MAX_STEPS,
+    MAX_VEHICLES,
+    MIN_DT_S,
+    Formation,
+    SimConfig,
+)
 from usvswarm.params.traffic import TrafficSection
 from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
 
@@ -218,8 +225,8 @@ class SimSection:
     losses: tuple[VehicleLoss, ...] = ()
 
     def __post_init__(self):
-        if not self.dt_s > 0:
-            raise ValueError(f"dt_s must be > 0, got {self.dt_s!r}")
+        if not self.dt_s >= MIN_DT_S:
+            raise ValueError(f"dt_s must be >= {MIN_DT_S:g} s, got {self.dt_s!r}")
         if not self.t_max_s > 0:
             raise ValueError(f"t_max_s must be > 0, got {self.t_max_s!r}")
         if self.t_max_s / self.dt_s > MAX_STEPS:

@@ -111,6 +111,17 @@ def test_plan_command_lonlat(tmp_path):
     assert plan["waypoints_lonlat"][0] == pytest.approx([-1.1000, 50.7810], abs=1e-6)
 
 
+@pytest.mark.parametrize("lonlat", ["200,50", "-1.1,95", "-181,50.8"])
+def test_plan_command_bad_lonlat_is_one_line(tmp_path, lonlat):
+    """A longitude or latitude out of range is named as such (it used to be reported as a
+    point millions of metres off the map)."""
+    res = cli("plan", "--start-lonlat", lonlat, "--goal-lonlat", "-1.1140,50.7960",
+              "--out", str(tmp_path))
+    assert res.returncode == 2
+    assert res.stderr.count("\n") == 1 and "planner.start_lonlat" in res.stderr
+    assert "not a longitude in -180..180 and a latitude in -90..90" in res.stderr
+
+
 def test_scenario_show_is_a_starting_file(tmp_path):
     res = cli("scenario", "show", "portsmouth")
     assert res.returncode == 0

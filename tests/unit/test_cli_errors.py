@@ -182,7 +182,9 @@ _SMALL = ('[map]\nsource = "open-water"\nsize_px = [100, 100]\nresolution_m = 2.
     ("[initial]\nn_vehicles = 1e30\n", ("initial.n_vehicles", "expected an integer", "1e+30")),
     ("[initial]\nn_vehicles = 9000000000000000000\n", ("initial", "n_vehicles", "1000000")),
     ("[initial]\nspacing_m = 1e300\n", ("initial", "formation spans")),
-    ("[sim]\ndt_s = 1e-300\nrecord_dt_s = 1e-300\n", ("sim", "t_max_s / dt_s", "steps")),
+    ("[sim]\nt_max_s = 1e300\n", ("sim", "t_max_s / dt_s", "steps")),
+    # found by fuzzing: 6e11 steps of 1e-9 s under the step bound, a run of hours
+    ("[sim]\ndt_s = 1e-9\nt_max_s = 600\nrecord_dt_s = 1e-9\n", ("sim", "dt_s must be >= 0.0001 s", "1e-09")),
     ("[sim]\nseed = 1.5\n", ("sim.seed", "expected an integer")),
     # found by fuzzing: an OverflowError ("internal error", exit 1) in the compiled kernels
     ("[sim]\nseed = 99999999999999999999999\n", ("sim", "seed", "2**63 - 1")),

@@ -209,6 +209,21 @@ def test_recorder_growth_that_cannot_fit_names_the_fix(monkeypatch):
                  config=SimConfig(t_max_s=1e9, dt_s=0.1, record_dt_s=0.1))
 
 
+@pytest.mark.parametrize("config,needle", [
+    ({"dt_s": 1e-9, "record_dt_s": 1e-9}, "dt_s must be >= 0.0001 s"),
+    ({"dt_s": float("nan")}, "dt_s must be >= 0.0001 s"),
+    ({"t_max_s": 1e300}, "more than the 1e\\+12 one run may take"),
+])
+def test_steps_out_of_bounds_fail_before_the_run(config, needle):
+    from usvswarm.errors import SimulationError
+    from usvswarm.sim.engine import SimConfig, simulate
+
+    path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [400.0, 0.0]]))
+    pos, psi = initial_formation(path, 3, Formation.LINE_ABREAST, spacing_m=10.0)
+    with pytest.raises(SimulationError, match=needle):
+        simulate(path, None, pos, psi, vehicle="kinematic", config=SimConfig(**config))
+
+
 def test_formation_is_an_enum_and_strings_convert_once():
     path = SplinePath.from_waypoints(np.array([[0.0, 0.0], [100.0, 0.0]]))
     a = initial_formation(path, 4, Formation.COLUMN)[0]

@@ -105,7 +105,8 @@ def test_scenario_module_defaults_come_from_params():
     ({"initial": {"n_vehicles": 10**7}}, "n_vehicles must be in 1..1000000"),
     ({"initial": {"n_vehicles": 1e30}}, "initial.n_vehicles: expected an integer"),
     ({"map": {"size_px": [10**6, 10**6]}}, "more than 1e+09 cells"),
-    ({"sim": {"dt_s": 1e-9, "record_dt_s": 1e-9}}, "steps one run may take"),
+    ({"sim": {"dt_s": 1e-9, "record_dt_s": 1e-9}}, "dt_s must be >= 0.0001 s"),
+    ({"sim": {"t_max_s": 1e17}}, "steps one run may take"),
     ({"initial": {"offset_m": [1e12, 0.0]}}, "formation spans"),
 ])
 def test_absurd_sizes_are_rejected_with_the_key(data, needle):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-__all__ = ["Formation", "SimConfig", "MAX_VEHICLES", "MAX_STEPS", "MAX_EXTENT_M"]
+__all__ = ["Formation", "SimConfig", "MAX_VEHICLES", "MAX_STEPS", "MIN_DT_S", "MAX_EXTENT_M"]
 
 #: Largest swarm a scenario may ask for. A bound on the input, not on the engine: 10^6 Otters
 #: are ~0.1 GB of state and records per chunk, and the CLI says "too many" in one line instead
@@ -18,6 +18,11 @@ MAX_VEHICLES = 1_000_000
 #: Largest number of fixed steps of one run (t_max_s / dt_s): 10^12 keeps the step index
 #: times dt exact in float64 and far inside int64 (project choice, issue 10 item 4).
 MAX_STEPS = 10**12
+#: Finest fixed step, s: 0.1 ms, a thousandth of the default and a hundredth of a fast
+#: (100 Hz) USV autopilot loop. A finer step changes no result a user can see and only
+#: multiplies the run time: 1e-9 s would take 10^11 steps to cross a harbour in 100 s, which
+#: no t_max_s bound catches, as the run goes on to arrival (project choice).
+MIN_DT_S = 1.0e-4
 #: Largest distance of the initial formation from the path start, m: 10 000 km, a quarter
 #: of Earth's meridian; no local east-north map frame is larger (project choice).
 MAX_EXTENT_M = 1.0e7

@@ -51,7 +51,7 @@ from usvswarm.numerics import compiled_variant
 from usvswarm.params.guidance import SW_SPEED_MAX, SW_SPEED_MIN
 from usvswarm.params.reference import RF_ON, RF_PREDICT, ReferenceParams
 from usvswarm.params.sensing import BarrierParams, SensingParams
-from usvswarm.params.sim import MAX_STEPS, Formation, SimConfig
+from usvswarm.params.sim import MAX_STEPS, MIN_DT_S, Formation, SimConfig
 from usvswarm.params.vehicles import OtterParams, VehicleModel
 from usvswarm.sensing.stage import F_BARRIER, F_PERCEIVE, no_lists
 from usvswarm.sim.result import SimResult
@@ -281,6 +281,8 @@ def simulate(
             raise SimulationError(f"vehicle loss: vehicle {v} does not exist (N = {n})")
         loss_t[int(v)] = float(t_s)
     dt = float(config.dt_s)
+    if not dt >= MIN_DT_S:
+        raise SimulationError(f"dt_s must be >= {MIN_DT_S:g} s, got {config.dt_s!r}")
     if barrier is not None:
         barrier.check_step(dt)
     if reference is not None:
