@@ -144,6 +144,7 @@ def main(argv=None):
     print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7} "
           f"{'quartiles':>11} {'best':>6} {'+shaping':>9} {'ratio':>7} {'quartiles':>11} "
           f"{'best':>6}")
+    worst = {"barrier": 0.0, "+shaping": 0.0}  # the largest median ratio at N = 16384
     for n in [int(s) for s in args.step_sizes.split(",") if s]:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
         sw = SwarmParams(visibility_m=18.0)
@@ -155,6 +156,12 @@ def main(argv=None):
                 cols = " ".join(f"{m:>8.2f} {r:>6.2f}x {q1:>5.2f}-{q3:<5.2f} {b:>5.2f}x"
                                 for m, r, q1, q3, b in (bar, shaped))
                 print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {cols}", flush=True)
+                if n == 16384:
+                    worst["barrier"] = max(worst["barrier"], bar[1])
+                    worst["+shaping"] = max(worst["+shaping"], shaped[1])
+    if any(worst.values()):
+        print("largest median ratio at N = 16384 (target <= 1.25): " + ", ".join(
+            f"{k} {v:.2f}x ({'met' if v <= 1.25 else 'not met'})" for k, v in worst.items()))
 
 
 def vehicles_ms(pos, psi, model, steps=20) -> float:
