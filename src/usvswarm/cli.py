@@ -160,6 +160,7 @@ def _summary(sc, m: dict, out: Path, report: bool) -> str:
         f"  min separation {_fmt(m['min_separation_m'], ' m')}  near misses {m['near_misses']}  "
         f"collisions {m['collisions']}  groundings {m['groundings']}  "
         f"min shore distance {_fmt(m['min_shore_distance_m'], ' m')}",
+        _safety_line(sc, m),
         f"  barycentre cross-track error: final {_fmt(m.get('centroid_xte_final_m'), ' m', 3)}, "
         f"RMS {_fmt(m.get('centroid_xte_rms_m'), ' m', 3)} "
         f"(second half {_fmt(m.get('centroid_xte_rms_second_half_m'), ' m', 3)}); speed refs in "
@@ -174,6 +175,29 @@ def _summary(sc, m: dict, out: Path, report: bool) -> str:
                         f"{m['ship_collisions']}  ship near misses {m['ship_near_misses']}  "
                         f"COLREGs compliant {ok}/{len(m['ships'])}")
     return "\n".join(lines)
+
+
+def _safety_line(sc, m: dict) -> str:
+    """The safety law and the sensing the run had: which of the laws a summary is about."""
+    from usvswarm.params.sensing import SafetyLaw
+
+    if sc.swarm.safety is SafetyLaw.PAPER:
+        law = "paper (no filter)"
+    else:
+        law = "barrier filter" + (
+            f" (acted in {100 * m['barrier_active_fraction']:.1f} % of vehicle records)"
+            if "barrier_active_fraction" in m else "")
+    sn = sc.sensing
+    sigma, tau = sc.gnss
+    parts = [f"GNSS {sigma:g} m" + (f" (tau {tau:g} s)" if tau > 0 else " (white)")] if sigma > 0 else []
+    if sn.relative:
+        parts.append(f"relative sensor {sn.relative_range_noise_m:g} m / "
+                     f"{sn.relative_bearing_noise_deg:g} deg at {sn.relative_rate_hz:g} Hz")
+    if not sn.ideal_comm:
+        parts.append(f"radio {sn.broadcast_hz:g} Hz, latency {sn.latency_s:g} s, "
+                     f"loss {100 * sn.packet_loss:g} %"
+                     + (f", range {sn.radio_range_m:g} m" if sn.radio_range_m is not None else ""))
+    return f"  safety law: {law}; sensing: {', '.join(parts) if parts else 'ideal'}"
 
 
 def _kernels_not_cached() -> bool:

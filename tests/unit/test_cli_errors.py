@@ -300,3 +300,23 @@ def test_cold_kernel_cache_is_announced_before_the_run(tmp_path, monkeypatch, ca
     cap = capsys.readouterr()
     err = [ln for ln in cap.err.splitlines() if ln.strip()]
     assert len(err) == 1 and "compiling" in cap.out, (err, cap.out)
+
+
+def test_summary_names_the_safety_law_and_the_sensing():
+    """Which law a run's summary is about, and what its vehicles knew of each other."""
+    import dataclasses
+
+    from usvswarm.cli import _safety_line
+    from usvswarm.params.sensing import SafetyLaw, SensingParams
+    from usvswarm.scenario import load_scenario
+
+    sc = load_scenario("portsmouth")
+    line = _safety_line(sc, {"barrier_active_fraction": 0.25})
+    assert line == "  safety law: barrier filter (acted in 25.0 % of vehicle records); sensing: ideal"
+    noisy = sc.replace(
+        swarm=dataclasses.replace(sc.swarm, safety=SafetyLaw.PAPER),
+        sensing=SensingParams(gnss_noise_m=0.5, gnss_tau_s=30.0, broadcast_hz=2.0,
+                              latency_s=0.4, packet_loss=0.1))
+    line = _safety_line(noisy, {})
+    assert line.startswith("  safety law: paper (no filter); sensing: GNSS 0.5 m (tau 30 s)")
+    assert "radio 2 Hz, latency 0.4 s, loss 10 %" in line
