@@ -396,6 +396,27 @@ def test_law_table_and_success_by():
     assert sum(len(g["min_separation_m"]) for _, g in groups) == 80
 
 
+def test_distribution_figure_colours_the_laws_and_marks_the_collision_distance():
+    from matplotlib.colors import to_rgba
+
+    from usvswarm.sweep.stats import collision_distance
+    from usvswarm.viz.sweep_figures import SERIES_COLOURS, plot_distributions
+
+    df = _fake_rows()
+    group, groups = distribution_groups(df, ["n_vehicles", "safety"], by_law=True)
+    assert collision_distance(df) is None  # the rows do not say
+    assert collision_distance(df.assign(collision_threshold_m=2.0)) == 2.0
+    assert collision_distance(df.assign(collision_threshold_m=np.arange(len(df)))) is None
+    fig = plot_distributions(groups, group, collision_m=2.0)
+    sep = fig.axes[0]
+    points = [ln for ln in sep.lines if ln.get_marker() == "."]
+    assert [to_rgba(ln.get_color()) for ln in points[:2]] == [to_rgba(c) for c in SERIES_COLOURS[:2]]
+    (line,) = [ln for ln in sep.lines if ln.get_linestyle() == "--"]
+    assert list(line.get_ydata()) == [2.0, 2.0]
+    assert sep.get_legend().get_texts()[0].get_text() == "collision distance (2 m)"
+    assert not [ln for ln in fig.axes[1].lines if ln.get_linestyle() == "--"]
+
+
 def test_sweep_with_a_safety_axis_reports_both_laws(tmp_path, capsys):
     """The real pipeline on a tiny random design: summary.html and the printed summary
     carry the outcome per law, and the rows pair the laws on the same seeds."""

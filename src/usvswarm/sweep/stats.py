@@ -65,6 +65,16 @@ def success_flags(df) -> np.ndarray:
     return df["success"].fillna(False).astype(bool).to_numpy()
 
 
+def collision_distance(df) -> float | None:
+    """The collision distance (m) the runs were judged by (their ``collision_threshold_m``),
+    or None when the runs do not say or do not agree."""
+    if "collision_threshold_m" not in df.columns:
+        return None
+    v = np.unique(df["collision_threshold_m"].to_numpy(float))
+    v = v[np.isfinite(v)]
+    return float(v[0]) if v.size == 1 else None
+
+
 def ok_flags(df) -> np.ndarray:
     """Rows whose run finished (``status`` ok)."""
     if "status" not in df.columns:
@@ -305,6 +315,7 @@ __all__ = [
     "MAX_GROUPS",
     "N_BINS",
     "axis_groups",
+    "collision_distance",
     "by_law",
     "law_table",
     "laws",

@@ -35,7 +35,8 @@ def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
         success_figs = {"_all": stats.success_table(df.assign(_all="all runs"), "_all")}
     group, groups = stats.distribution_groups(df, plotted, by_law=bool(law_rows))
     xte = stats.xte_table(df)
-    figures = make_sweep_figures(success_figs, groups, group, xte, out_dir)
+    figures = make_sweep_figures(success_figs, groups, group, xte, out_dir,
+                                 stats.collision_distance(df))
     page = render_sweep_summary(stats.overview(df), tables, xte, stats.failed_runs(df), figures,
                                 sweep_toml, title, laws=law_rows, by_law=by_law)
     return write_text(Path(out_dir) / "summary.html", page)

@@ -25,7 +25,8 @@ CAPTIONS = {
     "success": "Success rate (arrived, no collision, no grounding; a failed run counts as a "
     "failure) with Wilson 95 % confidence intervals",
     "distributions": "Distributions over the runs of the minimum pairwise separation and of "
-    "the minimum distance to the shore",
+    "the minimum distance to the shore (points coloured per safety law as in the success "
+    "figures; dashed: the collision distance, below which a run failed)",
     "xte_vs_n": "Barycentre RMS cross-track error against the number of vehicles: mean and "
     "Student-t 95 % confidence interval over the runs",
 }
@@ -105,11 +106,21 @@ DISTRIBUTION_PANELS = (
 )
 
 
-def plot_distributions(groups: list[tuple[str, dict]], group: str | None = None):
+def _series_of(label: str) -> str:
+    """The series (safety law) of a distribution group labelled ``"<group>\n<law>"``
+    (:func:`usvswarm.sweep.stats.distribution_groups` with ``by_law``), else ``""``."""
+    return label.split("\n", 1)[1] if "\n" in label else ""
+
+
+def plot_distributions(groups: list[tuple[str, dict]], group: str | None = None,
+                       collision_m: float | None = None):
     """Box plots of min separation and min shore distance per group (a Figure).
 
-    ``groups``: [(label, {column: finite values})]; ``group``: the axis they are grouped by."""
+    ``groups``: [(label, {column: finite values})], the points coloured per safety law as in
+    the success figures; ``group``: the axis they are grouped by; ``collision_m``: the
+    collision distance, drawn on the separation panel (a run below it failed)."""
     fig = _new_figure((10.0, 4.0))
+    series = list(dict.fromkeys(_series_of(label) for label, _ in groups))
     for j, (col, title, ylabel) in enumerate(DISTRIBUTION_PANELS):
         ax = fig.add_subplot(1, 2, j + 1)
         data, labels = [], []
@@ -121,9 +132,14 @@ def plot_distributions(groups: list[tuple[str, dict]], group: str | None = None)
         ax.set_xticks(np.arange(1, len(labels) + 1), labels,
                       fontsize=7 if len(labels) > 6 else None)
         rng = np.random.default_rng(0)  # jitter of the points only
-        for i, v in enumerate(data):
-            ax.plot(i + 1 + rng.uniform(-0.12, 0.12, v.size), v, ".", color="tab:blue",
+        for i, (label, v) in enumerate(zip(labels, data)):
+            colour = SERIES_COLOURS[series.index(_series_of(label)) % len(SERIES_COLOURS)]
+            ax.plot(i + 1 + rng.uniform(-0.12, 0.12, v.size), v, ".", color=colour,
                     alpha=0.4, ms=4)
+        if col == "min_separation_m" and collision_m is not None and math.isfinite(collision_m):
+            ax.axhline(collision_m, color="0.2", ls="--", lw=1.0,
+                       label=f"collision distance ({collision_m:g} m)")
+            ax.legend(loc="upper right", fontsize=8)
         ax.set_xlabel(group or "")
         ax.set_ylabel(ylabel)
         ax.set_title(title)
@@ -161,12 +177,14 @@ def plot_xte_vs_n(rows: list[dict]):
 
 
 def make_sweep_figures(success: dict[str, list[dict]], distributions: list[tuple[str, dict]],
-                       group: str | None, xte: list[dict], out_dir) -> dict[str, Path]:
+                       group: str | None, xte: list[dict], out_dir,
+                       collision_m: float | None = None) -> dict[str, Path]:
     """Write ``out_dir/figures/*.png``; returns {name: path} in display order.
 
     ``success``: {axis: success table} of the axes to plot (``"_all"``: one group of all
-    runs, written as ``success.png``); ``distributions``, ``group``: the groups of
-    :func:`plot_distributions`; ``xte``: the cross-track table."""
+    runs, written as ``success.png``); ``distributions``, ``group``, ``collision_m``: the
+    groups of :func:`plot_distributions` and the collision distance; ``xte``: the
+    cross-track table."""
     from usvswarm.viz.figures import close_figure, save_figure
 
     figdir = Path(out_dir) / "figures"
@@ -174,7 +192,7 @@ def make_sweep_figures(success: dict[str, list[dict]], distributions: list[tuple
     makers = [(f"success_{axis}" if axis != "_all" else "success",
                lambda rows=rows, axis=axis: plot_success_vs_axis(rows, axis))
               for axis, rows in success.items()]
-    makers += [("distributions", lambda: plot_distributions(distributions, group)),
+    makers += [("distributions", lambda: plot_distributions(distributions, group, collision_m)),
                ("xte_vs_n", lambda: plot_xte_vs_n(xte))]
     for name, make in makers:
         fig = make()
