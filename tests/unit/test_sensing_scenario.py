@@ -417,6 +417,30 @@ def test_distribution_figure_colours_the_laws_and_marks_the_collision_distance()
     assert not [ln for ln in fig.axes[1].lines if ln.get_linestyle() == "--"]
 
 
+def test_cross_track_error_per_law_figure_and_table():
+    from usvswarm.sweep.stats import xte_by_law
+    from usvswarm.viz.sweep_figures import SERIES_COLOURS, plot_xte_vs_n, render_sweep_summary
+
+    df = _fake_rows()
+    df["centroid_xte_rms_m"] = np.where(df["safety"] == "paper", 0.2, 0.3) + 0.01 * df["n_vehicles"]
+    tables = xte_by_law(df)
+    assert list(tables) == ["paper", "barrier"]
+    assert tables["barrier"][0]["mean"] == pytest.approx(0.32)  # n = 2: 0.3 + 0.01 x 2
+    assert sum(r["runs"] for r in tables["paper"]) == 40
+    ax = plot_xte_vs_n(tables).axes[0]
+    means = [ln for ln in ax.lines if ln.get_marker() == "o"]
+    assert [ln.get_color() for ln in means] == list(SERIES_COLOURS[:2])
+    assert [t.get_text() for t in ax.get_legend().get_texts()][:2] == ["paper: mean",
+                                                                        "barrier: mean"]
+    overview = {"runs": 80, "ok": 80, "successes": 70, "rate": 0.875, "lo": 0.8, "hi": 0.9,
+                "median_wall_time_s": 1.0}
+    page = render_sweep_summary(overview, {}, tables, [], {}, "x", "t")
+    assert "cross-track error by number of vehicles, per safety law" in page
+    assert "barrier: mean (m)" in page and "0.32" in page
+    assert "per safety law" not in render_sweep_summary(overview, {}, tables["paper"], [], {},
+                                                        "x", "t")
+
+
 def test_sweep_with_a_safety_axis_reports_both_laws(tmp_path, capsys):
     """The real pipeline on a tiny random design: summary.html and the printed summary
     carry the outcome per law, and the rows pair the laws on the same seeds."""

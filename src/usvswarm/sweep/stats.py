@@ -253,6 +253,12 @@ def xte_table(df) -> list[dict]:
     return rows
 
 
+def xte_by_law(df) -> dict[str, list[dict]]:
+    """{law: :func:`xte_table` of its rows}, the laws side by side; {} without a ``safety``
+    column."""
+    return {law: xte_table(sub) for law, sub in by_law(df)}
+
+
 def group_axis(df, axes: list[str]) -> str | None:
     """The axis the distributions are grouped by: ``n_vehicles`` if it varies, else the first
     axis present."""
@@ -328,5 +334,6 @@ __all__ = [
     "success_flags",
     "success_table",
     "wilson_interval",
+    "xte_by_law",
     "xte_table",
 ]

@@ -34,7 +34,7 @@ def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
     if not success_figs:
         success_figs = {"_all": stats.success_table(df.assign(_all="all runs"), "_all")}
     group, groups = stats.distribution_groups(df, plotted, by_law=bool(law_rows))
-    xte = stats.xte_table(df)
+    xte = stats.xte_by_law(df) if law_rows else stats.xte_table(df)
     figures = make_sweep_figures(success_figs, groups, group, xte, out_dir,
                                  stats.collision_distance(df))
     page = render_sweep_summary(stats.overview(df), tables, xte, stats.failed_runs(df), figures,

@@ -147,25 +147,36 @@ def plot_distributions(groups: list[tuple[str, dict]], group: str | None = None,
     return fig
 
 
-def plot_xte_vs_n(rows: list[dict]):
+def plot_xte_vs_n(rows):
     """Barycentre RMS cross-track error vs number of vehicles, mean +- t 95 % CI (a Figure);
-    ``rows``: the cross-track table."""
+    ``rows``: the cross-track table, or {series label (a safety law): table} drawn side by
+    side in the success figures' colours."""
     fig = _new_figure((6.0, 4.0))
     ax = fig.add_subplot(1, 1, 1)
-    if rows:
-        n = np.array([r["n_vehicles"] for r in rows])
-        m = np.array([r["mean"] for r in rows])
-        lo = np.array([r["lo"] for r in rows])
-        hi = np.array([r["hi"] for r in rows])
+    series = rows if isinstance(rows, dict) else {"": rows}
+    series = {k: v for k, v in series.items() if v}
+    many = len(series) > 1
+    allx = np.array([r["n_vehicles"] for t in series.values() for r in t], float)
+    span = float(np.ptp(allx)) if allx.size > 1 else 1.0
+    for j, (name, table) in enumerate(series.items()):
+        colour = SERIES_COLOURS[j % len(SERIES_COLOURS)] if many else "tab:red"
+        shift = (j - 0.5 * (len(series) - 1)) * 0.015 * span  # side by side
+        n = np.array([r["n_vehicles"] for r in table]) + shift
+        m = np.array([r["mean"] for r in table])
+        lo = np.array([r["lo"] for r in table])
+        hi = np.array([r["hi"] for r in table])
         has_ci = np.isfinite(lo) & np.isfinite(hi)
-        ax.plot(n, m, "o-", color="tab:red", label="mean")
+        ax.plot(n, m, "o-", color=colour, label=f"{name}: mean" if name else "mean", zorder=3)
         if has_ci.any():
             yerr = np.clip([(m - lo)[has_ci], (hi - m)[has_ci]], 0.0, None)
-            ax.errorbar(n[has_ci], m[has_ci], yerr=yerr,
-                        fmt="none", capsize=4, color="tab:red", label="Student-t 95 % CI")
-        for r in rows:
+            ax.errorbar(n[has_ci], m[has_ci], yerr=yerr, fmt="none", capsize=4, color=colour,
+                        label=f"{name}: Student-t 95 % CI" if name else "Student-t 95 % CI",
+                        zorder=3)
+        for x, r in zip(n, table):
             v = np.asarray(r["values"], float)
-            ax.plot(np.full(v.size, r["n_vehicles"]), v, ".", color="0.5", alpha=0.5, ms=4)
+            ax.plot(np.full(v.size, x), v, ".", color=colour if many else "0.5", alpha=0.35,
+                    ms=4)
+    if series:
         ax.legend(fontsize=8)
     else:
         ax.text(0.5, 0.5, "no finished runs", transform=ax.transAxes, ha="center")
@@ -177,14 +188,14 @@ def plot_xte_vs_n(rows: list[dict]):
 
 
 def make_sweep_figures(success: dict[str, list[dict]], distributions: list[tuple[str, dict]],
-                       group: str | None, xte: list[dict], out_dir,
+                       group: str | None, xte, out_dir,
                        collision_m: float | None = None) -> dict[str, Path]:
     """Write ``out_dir/figures/*.png``; returns {name: path} in display order.
 
     ``success``: {axis: success table} of the axes to plot (``"_all"``: one group of all
     runs, written as ``success.png``); ``distributions``, ``group``, ``collision_m``: the
     groups of :func:`plot_distributions` and the collision distance; ``xte``: the
-    cross-track table."""
+    cross-track table, or {law: table} (:func:`plot_xte_vs_n`)."""
     from usvswarm.viz.figures import close_figure, save_figure
 
     figdir = Path(out_dir) / "figures"
@@ -270,14 +281,15 @@ def _pct1(p: float) -> str:
     return "n/a" if not math.isfinite(p) else f"{100 * p:.1f}%"
 
 
-def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte: list[dict],
+def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte,
                          failed: list[tuple[str, str]], figures: dict[str, Path],
                          sweep_toml: str, title: str, laws: list[dict] | None = None,
                          by_law: dict[str, dict[str, list[dict]]] | None = None) -> str:
     """The summary page as a string: overview, success per axis, figures, errors, sweep file.
 
     ``overview``: runs, ok, successes, rate, lo, hi, median_wall_time_s; ``success``: {axis:
-    success table}; ``failed``: [(run_id, error)]. ``laws``: the outcome rows per safety law
+    success table}; ``xte``: the cross-track table, or {law: table} (the laws side by
+    side); ``failed``: [(run_id, error)]. ``laws``: the outcome rows per safety law
     (``law_table``), shown first; ``by_law``: {axis: {law: success table}}, shown instead of
     ``success[axis]`` with the laws side by side."""
     esc = html.escape
@@ -325,7 +337,24 @@ def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte: li
         parts.append(_table([axis, "runs", "successes", "rate", "Wilson 95 % CI"], [
             [r["value"], r["runs"], r["successes"], _pct(r["rate"]),
              f"[{_pct(r['lo'])}, {_pct(r['hi'])}]"] for r in rows]))
-    if xte:
+    if isinstance(xte, dict) and any(xte.values()):  # per safety law, side by side
+        names = [law for law in xte if xte[law]]
+        ns = sorted({r["n_vehicles"] for law in names for r in xte[law]})
+        cell = {(law, r["n_vehicles"]): r for law in names for r in xte[law]}
+        parts.append("<h2>Barycentre RMS cross-track error by number of vehicles, per safety "
+                     "law</h2>")
+        body = []
+        for n_v in ns:
+            line = [f"{n_v:g}"]
+            for law in names:
+                r = cell.get((law, n_v))
+                line += ([r["runs"], _num(r["mean"], ".4g"), f"[{r['lo']:.4g}, {r['hi']:.4g}]"]
+                         if r is not None else [0, "n/a", "n/a"])
+            body.append(line)
+        parts.append(_table(["n_vehicles"] + [f"{law}: {h}" for law in names
+                                               for h in ("runs", "mean (m)", "t 95 % CI (m)")],
+                            body))
+    elif xte and not isinstance(xte, dict):
         parts.append("<h2>Barycentre RMS cross-track error by number of vehicles</h2>")
         parts.append(_table(["n_vehicles", "runs", "mean (m)", "t 95 % CI (m)"], [
             [f"{r['n_vehicles']:g}", r["runs"], r["mean"], f"[{r['lo']:.4g}, {r['hi']:.4g}]"]
