@@ -417,6 +417,29 @@ def test_distribution_figure_colours_the_laws_and_marks_the_collision_distance()
     assert not [ln for ln in fig.axes[1].lines if ln.get_linestyle() == "--"]
 
 
+def test_paired_outcomes_match_the_laws_on_the_same_runs():
+    """McNemar on common random numbers: the pairs are matched by seed index and the other
+    axes, and only discordant pairs count."""
+    from usvswarm.sweep.stats import paired_outcomes
+    from usvswarm.viz.sweep_figures import paired_text
+
+    df = _fake_rows()
+    assert paired_outcomes(df, ["safety"]) == []  # no seed index: nothing to pair on
+    df["seed_index"] = np.repeat(np.arange(40), 2)
+    (row,) = paired_outcomes(df, ["n_vehicles", "gnss_noise_m", "safety"])
+    assert (row["law"], row["against"], row["pairs"]) == ("barrier", "paper", 40)
+    assert (row["better"], row["worse"]) == (10, 0)
+    assert row["p"] == pytest.approx(2 * 0.5**10)
+    # one barrier run fails where the paper's law succeeded: one discordant pair more
+    df.loc[(df["safety"] == "barrier") & (df["seed_index"] == 1), "success"] = False
+    (row,) = paired_outcomes(df, ["safety"])
+    assert (row["better"], row["worse"]) == (10, 1)
+    assert row["p"] == pytest.approx(24 / 2**11)  # P(X <= 1 or X >= 10), X ~ B(11, 1/2)
+    (line,) = paired_text([row])
+    assert "barrier succeeded where paper failed in 10 runs, the reverse in 1" in line
+    assert paired_outcomes(df[df["safety"] == "paper"], ["safety"]) == []
+
+
 def test_cross_track_error_per_law_figure_and_table():
     from usvswarm.sweep.stats import xte_by_law
     from usvswarm.viz.sweep_figures import SERIES_COLOURS, plot_xte_vs_n, render_sweep_summary
@@ -458,11 +481,13 @@ def test_sweep_with_a_safety_axis_reports_both_laws(tmp_path, capsys):
     assert out[0].startswith("sweep laws: 4 runs")
     assert out[1].split()[:3] == ["law", "runs", "success"]
     assert out[2].split()[:2] == ["paper", "2"] and out[3].split()[:2] == ["barrier", "2"]
+    assert out[4].startswith("  paired on the same 2 points and seeds: barrier succeeded")
     df = load_runs(tmp_path / "o" / "runs.csv").sort_values("run_id").reset_index(drop=True)
     assert list(df.safety) == ["paper", "barrier"] * 2
     assert df.seed[0] == df.seed[1] and df.seed[2] == df.seed[3] and df.seed[0] != df.seed[2]
     html = (tmp_path / "o" / "summary.html").read_text()
     assert "Outcome by safety law" in html and "per safety law" in html
+    assert "Paired on the same 2 points and seeds" in html
     # the sweep's scenarios re-run (the default radio_range_m = inf is left out of them)
     again = load_scenario(tmp_path / "o" / "scenarios" / "r0001.toml")
     assert again.sensing.radio_range_m is None and again.swarm.safety is SafetyLaw.BARRIER

@@ -60,6 +60,8 @@ class SweepResult:
     #: the outcome per safety law (:func:`usvswarm.sweep.stats.law_table`) when the sweep
     #: has a ``safety`` axis, else empty
     laws: list[dict] = field(default_factory=list)
+    #: the laws compared on the same runs (:func:`usvswarm.sweep.stats.paired_outcomes`)
+    paired: list[dict] = field(default_factory=list)
 
 
 def default_workers() -> int:
@@ -156,6 +158,7 @@ def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, r
     write_parquet(journal.path, out / "runs.parquet")
     summary_path = None
     laws: list[dict] = []
+    paired: list[dict] = []
     if summary or "safety" in spec.axis_names:
         df = load_runs(journal.path)
     if summary:
@@ -164,12 +167,14 @@ def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, r
         summary_path = write_sweep_summary(out, df, spec.axis_names,
                                            dump_spec(spec), title=f"usvswarm sweep: {spec.name}")
     if "safety" in spec.axis_names:
-        from usvswarm.sweep.stats import law_table
+        from usvswarm.sweep.stats import law_table, paired_outcomes
 
         laws = law_table(df)
+        paired = paired_outcomes(df, spec.axis_names)
     counts = journal.counts()
     return SweepResult(out, len(runs), len(todo), counts[RunStatus.OK], counts[RunStatus.ERROR],
-                       journal.n_success(), summary_path, time.perf_counter() - t_start, laws)
+                       journal.n_success(), summary_path, time.perf_counter() - t_start, laws,
+                       paired)
 
 
 def _connect(client, scheduler, workers):
@@ -287,9 +292,9 @@ def run_sweep_cli(args) -> int:
           f"{res.n_error} errors), success {rate}, {res.wall_time_s:.1f} s wall "
           f"-> {res.out_dir}/summary.html")
     if res.laws:  # both laws side by side on the same runs
-        from usvswarm.viz.sweep_figures import law_table_text
+        from usvswarm.viz.sweep_figures import law_table_text, paired_text
 
-        for line in law_table_text(res.laws):
+        for line in law_table_text(res.laws) + paired_text(res.paired):
             print("  " + line)
     return 0
 

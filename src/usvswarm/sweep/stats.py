@@ -240,6 +240,34 @@ def law_table(df) -> list[dict]:
     return [outcome_row(sub, law) for law, sub in by_law(df)]
 
 
+def paired_outcomes(df, axes: list[str]) -> list[dict]:
+    """Each law after the first against the first on the same runs (common random numbers:
+    the same point of the other axes and the same seed index), as McNemar's test for paired
+    proportions has it: ``pairs`` matched, ``better`` (the first law failed, this one
+    succeeded), ``worse`` (the reverse), and the exact two-sided p of the discordant pairs
+    (binomial, 1/2); [] with fewer than two laws."""
+    from scipy.stats import binomtest
+
+    names = laws(df)
+    if len(names) < 2 or "seed_index" not in df.columns:
+        return []
+    key = ["seed_index"] + [c for a in axes if a != LAW_COLUMN for c in axis_key_columns(a)
+                            if c in df.columns]
+    ok = df.assign(_ok=success_flags(df))
+    side = {law: sub[key + ["_ok"]].drop_duplicates(key) for law, sub in by_law(ok)}
+    out = []
+    for law in names[1:]:
+        both = side[names[0]].merge(side[law], on=key, suffixes=("_a", "_b"))
+        a = both["_ok_a"].to_numpy(bool)
+        b = both["_ok_b"].to_numpy(bool)
+        better, worse = int((~a & b).sum()), int((a & ~b).sum())
+        n = better + worse
+        p = float(binomtest(min(better, worse), n, 0.5).pvalue) if n else 1.0
+        out.append({"law": law, "against": names[0], "pairs": len(both), "better": better,
+                    "worse": worse, "p": p})
+    return out
+
+
 def xte_table(df) -> list[dict]:
     """Per number of vehicles: mean barycentre RMS cross-track error and its t 95 % CI."""
     if "centroid_xte_rms_m" not in df.columns or "n_vehicles" not in df.columns:
@@ -326,6 +354,7 @@ __all__ = [
     "law_table",
     "laws",
     "outcome_row",
+    "paired_outcomes",
     "success_by",
     "distribution_groups",
     "failed_runs",

@@ -38,7 +38,8 @@ def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
     figures = make_sweep_figures(success_figs, groups, group, xte, out_dir,
                                  stats.collision_distance(df))
     page = render_sweep_summary(stats.overview(df), tables, xte, stats.failed_runs(df), figures,
-                                sweep_toml, title, laws=law_rows, by_law=by_law)
+                                sweep_toml, title, laws=law_rows, by_law=by_law,
+                                paired=stats.paired_outcomes(df, axes) if law_rows else [])
     return write_text(Path(out_dir) / "summary.html", page)
 
 

@@ -277,6 +277,14 @@ def law_table_text(laws: list[dict]) -> list[str]:
     return lines
 
 
+def paired_text(paired: list[dict]) -> list[str]:
+    """One line per paired comparison (rows of ``paired_outcomes``): how many of the same
+    runs each law won that the other lost, and McNemar's exact p."""
+    return [f"paired on the same {r['pairs']} points and seeds: {r['law']} succeeded where "
+            f"{r['against']} failed in {r['better']} runs, the reverse in {r['worse']} "
+            f"(exact McNemar p = {r['p']:.2g})" for r in paired]
+
+
 def _pct1(p: float) -> str:
     return "n/a" if not math.isfinite(p) else f"{100 * p:.1f}%"
 
@@ -284,14 +292,16 @@ def _pct1(p: float) -> str:
 def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte,
                          failed: list[tuple[str, str]], figures: dict[str, Path],
                          sweep_toml: str, title: str, laws: list[dict] | None = None,
-                         by_law: dict[str, dict[str, list[dict]]] | None = None) -> str:
+                         by_law: dict[str, dict[str, list[dict]]] | None = None,
+                         paired: list[dict] | None = None) -> str:
     """The summary page as a string: overview, success per axis, figures, errors, sweep file.
 
     ``overview``: runs, ok, successes, rate, lo, hi, median_wall_time_s; ``success``: {axis:
     success table}; ``xte``: the cross-track table, or {law: table} (the laws side by
     side); ``failed``: [(run_id, error)]. ``laws``: the outcome rows per safety law
     (``law_table``), shown first; ``by_law``: {axis: {law: success table}}, shown instead of
-    ``success[axis]`` with the laws side by side."""
+    ``success[axis]`` with the laws side by side; ``paired``: the paired comparisons of the
+    laws (``paired_outcomes``), under the outcome table."""
     esc = html.escape
     n, ok, k = overview["runs"], overview["ok"], overview["successes"]
     wall = overview["median_wall_time_s"]
@@ -316,6 +326,8 @@ def render_sweep_summary(overview: dict, success: dict[str, list[dict]], xte,
                      "the 2 eta zone; collisions: entries within the collision distance "
                      "(true positions).</p>")
         parts.append(law_table_html(laws))
+        for line in paired_text(paired or []):
+            parts.append(f"<p>{esc(line[0].upper() + line[1:])}.</p>")
     by_law = by_law or {}
     for axis, rows in success.items():
         if axis in by_law:
@@ -376,6 +388,7 @@ __all__ = [
     "law_table_html",
     "law_table_text",
     "make_sweep_figures",
+    "paired_text",
     "plot_distributions",
     "plot_success_vs_axis",
     "plot_xte_vs_n",
