@@ -154,11 +154,12 @@ def plot_xte_vs_n(rows):
     fig = _new_figure((6.0, 4.0))
     ax = fig.add_subplot(1, 1, 1)
     series = rows if isinstance(rows, dict) else {"": rows}
-    series = {k: v for k, v in series.items() if v}
     many = len(series) > 1
     allx = np.array([r["n_vehicles"] for t in series.values() for r in t], float)
     span = float(np.ptp(allx)) if allx.size > 1 else 1.0
     for j, (name, table) in enumerate(series.items()):
+        if not table:  # a law with no finished run: its colour stays its own
+            continue
         colour = SERIES_COLOURS[j % len(SERIES_COLOURS)] if many else "tab:red"
         shift = (j - 0.5 * (len(series) - 1)) * 0.015 * span  # side by side
         n = np.array([r["n_vehicles"] for r in table]) + shift
@@ -176,7 +177,7 @@ def plot_xte_vs_n(rows):
             v = np.asarray(r["values"], float)
             ax.plot(np.full(v.size, x), v, ".", color=colour if many else "0.5", alpha=0.35,
                     ms=4)
-    if series:
+    if allx.size:
         ax.legend(fontsize=8)
     else:
         ax.text(0.5, 0.5, "no finished runs", transform=ax.transAxes, ha="center")
