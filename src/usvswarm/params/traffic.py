@@ -14,13 +14,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from usvswarm.params.limits import USV_SPEED_MAX_MPS
+
 Point = tuple[float, float]
 
 
 #: largest hull a ship may have, length or beam (m): the largest ships afloat are ~460 m long
 MAX_SHIP_SIZE_M = 1000.0
-#: fastest a ship may go (m/s), as the swarm's own cruise speed (guidance.speed_mps)
-MAX_SHIP_SPEED_MPS = 100.0
+#: fastest a ship may go (m/s): the swarm's own bound (faster than any surface craft)
+MAX_SHIP_SPEED_MPS = USV_SPEED_MAX_MPS
 #: most samples of the SB-MPC prediction horizon (horizon_s / horizon_step_s; 60 by default)
 MAX_HORIZON_SAMPLES = 10_000
 #: most SB-MPC candidate manoeuvres (course offsets x speed factors; 39 by default)
