@@ -10,10 +10,11 @@ rebuilt every step, measured in the same run; ``vehicles`` is the vehicle kernel
 (``vehicle_step``, same swarm), the floor under the whole step. One-thread times are the
 process CPU time (``time.process_time``: a machine shared with other jobs inflates the
 wall clock, much less the CPU time of this process); threaded times are wall-clock. Last,
-the cost of the safety mechanism (issue 10 item 6): the whole step with the barrier filter,
-alone and with reference shaping (the scenario default), against the paper's law with raw
-references, measured in the same run, in interleaved repeats whose median ratio is the
-figure (target: at most +25 % at N = 16384), with the ratio of the fastest repeats beside it.
+the cost of the safety mechanism (issue 10 item 6): the whole step with the barrier filter
+against the paper's law on the same references (raw, and shaped), and the scenario default
+(barrier + shaping) against the paper's law with raw references, measured in the same run,
+in interleaved repeats whose median ratio is the figure (target: at most +25 % at
+N = 16384), with its quartiles beside it.
 
     python benchmarks/bench_sim.py [--sizes 3,30,300] [--t-max 600] [--model otter]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_sim.py --sizes 3 --step-sizes 16384
@@ -135,30 +136,30 @@ def main(argv=None):
                 print(f"{n:>6} {model:>10} {name:>10} {cpu:>10.2f} {wall:>10.2f} {par:>10.2f} "
                       f"{veh:>9.2f}", flush=True)
     print()
-    print("safety mechanism vs the paper's law (raw references), whole step in ms (1 thread: "
-          "CPU; threaded: wall): the barrier filter alone (item 2), and with reference shaping "
-          f"(item 3; the scenario default); ideal sensing; {MECH_REPEATS} paired repeats, "
-          "medians; ratio = median of the per-repeat ratios, its quartiles beside it (how "
-          "steady the machine was), best = ratio of each law's fastest repeat (the least "
-          "disturbed by other jobs); target: ratio <= 1.25")
-    print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>8} {'barrier':>8} {'ratio':>7} "
-          f"{'quartiles':>11} {'best':>6} {'+shaping':>9} {'ratio':>7} {'quartiles':>11} "
-          f"{'best':>6}")
-    worst = {"barrier": 0.0, "+shaping": 0.0}  # the largest median ratio at N = 16384
+    print("safety mechanism: whole step in ms (1 thread: CPU; threaded: wall) of the paper's "
+          "law and of the barrier filter (item 2), each with raw references and with reference "
+          "shaping (item 3; barrier + shaping is the scenario default); ideal sensing; "
+          f"{MECH_REPEATS} paired repeats, medians. Ratios: filter = barrier / paper on the "
+          "same references (raw; shaped), default = barrier + shaping / the paper's law with "
+          "raw references (today's law before the issue); each the median of the per-repeat "
+          "ratios, its quartiles beside it (how steady the machine was); target: <= 1.25")
+    print(f"{'N':>6} {'model':>10} {'threads':>8} {'paper':>7} {'barrier':>8} {'p+shape':>8} "
+          f"{'b+shape':>8} " + " ".join(f"{h:>17}" for h, _, _ in RATIOS))
+    worst = {h: 0.0 for h, _, _ in RATIOS}  # the largest median ratio at N = 16384
     for n in [int(s) for s in args.step_sizes.split(",") if s]:
         pos, psi = initial_formation(path, n, "grid", spacing_m=6.0)
         sw = SwarmParams(visibility_m=18.0)
         for model in ("kinematic", "otter"):
             for th in (1, 0):
                 clock = time.process_time if th == 1 else time.perf_counter
-                (paper,), bar, shaped = mechanism_ms(path, pos, psi, model, sw, th, clock)
+                ms, ratios = mechanism_ms(path, pos, psi, model, sw, th, clock)
                 label = "1" if th == 1 else str(default_threads)
-                cols = " ".join(f"{m:>8.2f} {r:>6.2f}x {q1:>5.2f}-{q3:<5.2f} {b:>5.2f}x"
-                                for m, r, q1, q3, b in (bar, shaped))
-                print(f"{n:>6} {model:>10} {label:>8} {paper:>8.2f} {cols}", flush=True)
+                cols = " ".join(f"{r:>5.2f}x {q1:>4.2f}-{q3:<4.2f} " for r, q1, q3 in ratios)
+                print(f"{n:>6} {model:>10} {label:>8} {ms[0]:>7.2f} {ms[1]:>8.2f} {ms[2]:>8.2f} "
+                      f"{ms[3]:>8.2f} {cols}", flush=True)
                 if n == 16384:
-                    worst["barrier"] = max(worst["barrier"], bar[1])
-                    worst["+shaping"] = max(worst["+shaping"], shaped[1])
+                    for (h, _, _), (r, _, _) in zip(RATIOS, ratios):
+                        worst[h] = max(worst[h], r)
     if any(worst.values()):
         print("largest median ratio at N = 16384 (target <= 1.25): " + ", ".join(
             f"{k} {v:.2f}x ({'met' if v <= 1.25 else 'not met'})" for k, v in worst.items()))
@@ -192,7 +193,9 @@ MECH_REPEATS = 9
 
 
 #: the laws :func:`mechanism_ms` compares: (barrier filter, reference shaping)
-LAWS = ((False, False), (True, False), (True, True))
+LAWS = ((False, False), (True, False), (False, True), (True, True))
+#: the ratios it reports: (heading, numerator law, denominator law), indices into LAWS
+RATIOS = (("filter, raw refs", 1, 0), ("filter, shaped", 3, 2), ("default vs paper", 3, 0))
 
 
 def _runner(path, pos, psi, model, sw, threads, clock, barrier: bool = False,
@@ -218,27 +221,23 @@ def _runner(path, pos, psi, model, sw, threads, clock, barrier: bool = False,
 
 
 def mechanism_ms(path, pos, psi, model, sw, threads, clock, repeats=MECH_REPEATS):
-    """Whole-step ms of the :data:`LAWS` (paper; barrier; barrier + shaping), as
-    :func:`step_ms` but paired, and for each mechanism its ratio to the paper's law and
-    the ratio's quartiles, and the ratio of each law's fastest repeat (interference from
-    other jobs only adds time, so the fastest is the least disturbed: ``timeit``'s
-    estimator): [(paper ms,), (ms, ratio, q1, q3, best), (ms, ratio, q1, q3, best)]. Each
-    repeat runs every law's STEPS_A runs, then their STEPS_B runs, interleaved, so that a
-    repeat's step times were measured within a few seconds of each other and a machine
-    whose speed drifts (other jobs, shared caches) slows them alike; a ratio is the median
-    over the repeats of the per-repeat ratios, a time the median of its repeats."""
+    """Whole-step ms of the :data:`LAWS`, as :func:`step_ms` but paired, and the
+    :data:`RATIOS`: (median ms per law, [(median ratio, q1, q3) per ratio]). Each repeat runs
+    every law's STEPS_A runs, then their STEPS_B runs, interleaved, so that a repeat's step
+    times were measured within a few seconds of each other and a machine whose speed drifts
+    (other jobs, shared caches) slows them alike; a ratio is the median over the repeats of
+    the per-repeat ratios, a time the median of its repeats."""
     runs = [_runner(path, pos, psi, model, sw, threads, clock, *law) for law in LAWS]
     ms = np.empty((repeats, len(runs)))
     for r in range(repeats):
         a = [run(STEPS_A) for run in runs]
         b = [run(STEPS_B) for run in runs]
         ms[r] = [(b[j] - a[j]) / (STEPS_B - STEPS_A) * 1e3 for j in range(len(runs))]
-    out = [(float(np.median(ms[:, 0])),)]
-    for j in range(1, len(runs)):
-        q1, med, q3 = np.percentile(ms[:, j] / ms[:, 0], [25, 50, 75])
-        best = float(ms[:, j].min() / ms[:, 0].min())
-        out.append((float(np.median(ms[:, j])), float(med), float(q1), float(q3), best))
-    return out
+    ratios = []
+    for _, num, den in RATIOS:
+        q1, med, q3 = np.percentile(ms[:, num] / ms[:, den], [25, 50, 75])
+        ratios.append((float(med), float(q1), float(q3)))
+    return [float(x) for x in np.median(ms, axis=0)], ratios
 
 
 def step_ms(path, pos, psi, model, sw, threads, clock=time.perf_counter, repeats=REPEATS) -> float:
