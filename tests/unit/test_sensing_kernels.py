@@ -17,7 +17,13 @@ from usvswarm.params.reference import (
     RF_ZETA,
     ReferenceParams,
 )
-from usvswarm.params.sensing import BarrierParams, SensingParams, pair_sigma_m
+from usvswarm.params.sensing import (
+    BarrierParams,
+    SensingParams,
+    pair_floor_m,
+    pair_sigma_m,
+    typical_age_s,
+)
 from usvswarm.sensing import barrier, comm, neighbours, rng, stage
 from usvswarm.vehicles.reference import reference_state, shape_references
 
@@ -249,6 +255,71 @@ def test_margin_grows_with_uncertainty_and_age():
     assert noisy[0, 0] < 1.0 and old[0, 0] < 1.0
 
 
+def test_recovery_caps_the_separation_demanded_inside_the_margin():
+    # 4 m apart with a 2 + 5 x 2 = 12 m margin (h = -8): uncapped, each vehicle would have
+    # to open the gap at gain |h| / 2 = 2 m/s; capped, at recovery_mps relative to u^g
+    pos = np.array([[0.0, 0.0], [4.0, 0.0]])
+    vel = np.zeros((2, 2))
+    vref = np.array([[1.0, 0.0], [1.0, 0.0]])
+    ug = (1.0, 0.0)
+    for rec in (0.3, 0.5, 1.5):
+        out, cn = _filter(pos, vel, vref, BarrierParams(lag_s=0.0, recovery_mps=rec).as_array(2.0),
+                          ug=ug)
+        assert cn[0, 2] == pytest.approx(-1.0 + rec)  # n = (-1, 0): n . u^g + recovery
+        assert out[0, 0] == pytest.approx(1.0 - rec) and out[1, 0] == pytest.approx(1.0 + rec)
+    # a larger cap than gain |h| / 2 changes nothing: the uncapped constraint
+    big, cn = _filter(pos, vel, vref, BarrierParams(lag_s=0.0, recovery_mps=50.0).as_array(2.0),
+                      ug=ug)
+    assert big[0, 0] == pytest.approx(1.0 - 0.25 * 8.0)
+    # outside the margin (h >= 0) the cap never binds
+    far = np.array([[0.0, 0.0], [3.0, 0.0]])
+    a, _ = _filter(far, np.array([[0.5, 0.0], [-0.5, 0.0]]), vref * 0.5,
+                   BarrierParams(lag_s=0.0, recovery_mps=1e-3).as_array(0.0))
+    b, _ = _filter(far, np.array([[0.5, 0.0], [-0.5, 0.0]]), vref * 0.5,
+                   BarrierParams(lag_s=0.0, recovery_mps=100.0).as_array(0.0))
+    assert np.array_equal(a, b)
+
+
+def test_held_states_count_the_neighbours_speed_and_its_uncertainty():
+    # held (not dead-reckoned) for 4 s, a neighbour moving at 1 m/s may be 4 (1 + dv) m
+    # from where it was heard: the margin of a pair 7.5 m apart (2 + 4 x 1.5 = 8 m) binds
+    pos = np.array([[0.0, 0.0], [7.5, 0.0]])
+    vel = np.array([[0.0, 0.0], [1.0, 0.0]])
+    vref = np.array([[1.0, 0.0], [1.0, 0.0]])
+    bp = BarrierParams(lag_s=0.0, velocity_uncertainty_mps=0.5).as_array(0.0)
+    n = 2
+    off, idx = neighbours.csr_within(pos, 100.0)
+    cn = np.zeros((idx.size, 4))
+    args = (pos, vel, idx, pos[idx], vel[idx], np.full(idx.size, 4.0), np.ones(idx.size, bool),
+            np.ones(idx.size, bool), 1.0, 0.0)
+    for dr, margin in ((True, 2.0 + 4.0 * 0.5), (False, 2.0 + 4.0 * 1.5)):
+        for i in range(n):
+            barrier.constraints(i, off[i], off[i + 1], *args[:8], args[8], args[9], dr, bp, cn)
+        # vehicle 0's half-plane: n = (-1, 0), b = n . u^g - gain (d - margin) / 2
+        assert cn[0, 2] == pytest.approx(-1.0 + min(-0.25 * (7.5 - margin), 0.5))
+
+
+def test_pair_floor_is_two_eta_with_ideal_sensing_and_the_margin_otherwise():
+    bp = BarrierParams()
+    ideal = SensingParams()
+    assert typical_age_s(ideal) == 0.0
+    assert pair_floor_m(ideal, bp, 6.0, 1.0, 60.0) == 6.0
+    gnss = SensingParams(gnss_noise_m=1.0)
+    assert pair_floor_m(gnss, bp, 6.0, 1.0, 60.0) == pytest.approx(2.0 + 5.0 * math.sqrt(2))
+    radio = SensingParams(broadcast_hz=2.0, latency_s=0.5, packet_loss=0.2)
+    age = 0.5 + 0.5 / 0.8
+    assert typical_age_s(radio) == pytest.approx(age)
+    assert pair_floor_m(radio, bp, 1.0, 1.0, 60.0) == pytest.approx(2.0 + age * 0.5)
+    held = SensingParams(broadcast_hz=2.0, latency_s=0.5, packet_loss=0.2, dead_reckoning=False)
+    assert pair_floor_m(held, bp, 1.0, 1.2, 60.0) == pytest.approx(2.0 + age * 1.7)
+    # the relative sensor measures the current geometry: no age, its own range error
+    rel = SensingParams(broadcast_hz=0.5, relative=True, relative_range_noise_m=0.1)
+    assert pair_floor_m(rel, bp, 1.0, 1.0, 60.0) == pytest.approx(2.5)
+    # never past the visibility range (nor below 2 eta)
+    assert pair_floor_m(SensingParams(gnss_noise_m=50.0), bp, 6.0, 1.0, 60.0) == 60.0
+    assert pair_floor_m(SensingParams(gnss_noise_m=50.0), bp, 6.0, 1.0, 3.0) == 6.0
+
+
 def test_pair_sigma():
     assert pair_sigma_m(SensingParams(gnss_noise_m=1.0)) == pytest.approx(math.sqrt(2))
     assert pair_sigma_m(SensingParams(gnss_noise_m=1.0, relative=True,
@@ -346,12 +417,15 @@ def test_shaping_kernel_matches_the_plain_step_to_the_bit(rows, seed):
 def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
     """violated() (the vectorised screen) is True whenever some half-plane of constraints()
     is broken (what project() tests first), and False unless one is within rounding of
-    broken, with ideal sensing and with perceived (aged, lost) neighbours."""
+    broken, with ideal sensing and with perceived (aged, lost) neighbours. The screen tests
+    the half-planes without the recovery cap (the largest recovery_mps), which imply the
+    capped ones: it is exact for those, conservative for pairs inside their margin."""
     g = np.random.default_rng(seed)
     pos = g.uniform(0, 25, (n, 2))
     vel = g.normal(0, 0.7, (n, 2))
     act = g.uniform(size=n) > 0.2
     bp = BarrierParams(lag_s=lag).as_array(0.3)
+    uncapped = BarrierParams(lag_s=lag, recovery_mps=100.0).as_array(0.3)
     off, idx = neighbours.csr_within(pos, 30.0)
     p_pos = pos[idx] + g.normal(0, 0.3, (idx.size, 2))
     p_vel = vel[idx]
@@ -370,14 +444,21 @@ def test_barrier_screen_never_clears_a_broken_half_plane(n, seed, ideal, lag):
                             ug[1], True, bp, cn)
         rows = cn[lo:hi][cn[lo:hi, 3] != 0]
         slack = rows[:, :2] @ v - rows[:, 2]  # < 0: broken
+        barrier.constraints(i, lo, hi, pos, vel, idx, p_pos, p_vel, p_age, p_ok, p_act, ug[0],
+                            ug[1], True, uncapped, cn)
+        rows = cn[lo:hi][cn[lo:hi, 3] != 0]
+        slack_u = rows[:, :2] @ v - rows[:, 2]
+        assert np.all(slack_u <= slack + 1e-12)  # the uncapped half-planes imply the capped
         got = barrier.violated(i, v[0], v[1], lo, hi, pos, vel, p_pos, p_vel, p_age, p_ok, p_act,
                                ug[0], ug[1], True, bp)
+        assert got == barrier.violated(i, v[0], v[1], lo, hi, pos, vel, p_pos, p_vel, p_age,
+                                       p_ok, p_act, ug[0], ug[1], True, uncapped)
         if np.any(slack < 0):
             assert got
         elif not got:
             continue
         else:
-            assert slack.min() < 1e-6
+            assert slack_u.min() < 1e-6
 
 
 def _slack_bound_steps(n, seed, accel, jitter, lost, spacing_m, lattice=False, predict_s=0.0,

@@ -66,6 +66,7 @@ lag_s = 1.5
 range_m = 20.0
 iterations = 12
 velocity_uncertainty_mps = 0.4
+recovery_mps = 0.3
 [vehicle.reference]
 enabled = false
 omega_radps = 0.6
@@ -95,7 +96,7 @@ def test_sections_round_trip_through_load_and_dump(tmp_path):
     assert sc.sensing == SensingParams(0.7, 12.0, True, 0.2, 2.5, 5.0, 80.0, 4.0, 0.3, 0.25,
                                        300.0, False)
     assert sc.swarm.safety is SafetyLaw.PAPER
-    assert sc.swarm.barrier == BarrierParams(2.5, 0.8, 4.0, 1.5, 20.0, 12, 0.4)
+    assert sc.swarm.barrier == BarrierParams(2.5, 0.8, 4.0, 1.5, 20.0, 12, 0.4, 0.3)
     assert sc.vehicle.reference == ReferenceParams(False, 0.6, 0.9, 0.7, 0.3, 0.25, 2.0)
     again = load_scenario(_file(tmp_path, dump_scenario(sc), "again.toml"))
     assert again.sensing == sc.sensing and again.swarm == sc.swarm
@@ -177,6 +178,8 @@ def test_simulate_checks_the_step_limits_too():
     (dict(confidence_z=1e300), r"confidence_z must be a number >= 0.0 and <= 10.0, got 1e\+300"),
     (dict(velocity_uncertainty_mps=1e300), r"velocity_uncertainty_mps .* <= 100.0"),
     (dict(range_m=1e300), r"range_m must be a number > 0.0 and <= 1000.0"),
+    (dict(recovery_mps=0.0), r"recovery_mps must be a number > 0.0 and <= 100.0, got 0.0"),
+    (dict(recovery_mps=math.nan), r"recovery_mps"),
 ])
 def test_barrier_params_reject_what_the_filter_cannot_do(kw, needle):
     from usvswarm.errors import ScenarioError
@@ -199,7 +202,11 @@ def test_barrier_params_take_their_limits():
 # -- the two laws -----------------------------------------------------------------------------
 def test_paper_law_comes_closer_than_the_barrier_under_noisy_sensing(tmp_path):
     """10 vehicles, 1 m GNSS error correlated over 30 s, a 2 Hz radio with 0.5 s latency and
-    30 % loss: the barrier keeps more true separation than the paper's law (same seed)."""
+    30 % loss: the barrier keeps more true separation than the paper's law (same seed), and
+    its swarm spaces itself for the filter's margins (pair_floor_m, 9.7 m here), where the
+    paper's packs to its 6-7 m."""
+    from usvswarm.params.sensing import pair_floor_m
+
     sc = load_scenario(_file(tmp_path, SMALL))
     paper = _metrics(dataclasses.replace(sc, swarm=dataclasses.replace(
         sc.swarm, safety=SafetyLaw.PAPER)))
@@ -207,6 +214,11 @@ def test_paper_law_comes_closer_than_the_barrier_under_noisy_sensing(tmp_path):
     assert paper["arrived"] and barrier["arrived"]
     assert paper["min_separation_m"] < barrier["min_separation_m"]
     assert barrier["collisions"] == 0 and barrier["min_separation_m"] > 2.0
+    floor = pair_floor_m(sc.sensing, sc.swarm.barrier, 2.0 * sc.swarm.eta_m,
+                         sc.guidance.speed_mps, sc.swarm.visibility_m)
+    assert floor > sc.swarm.equilibrium_spacing_m * 0.75
+    assert barrier["final_mean_nn_spacing_m"] >= 0.95 * floor
+    assert paper["final_mean_nn_spacing_m"] < 0.8 * floor
 
 
 def test_same_scenario_and_seed_give_the_same_numbers_with_packet_loss(tmp_path):

@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from usvswarm.guidance.interaction import _span, _span_coincident, pair_params
-from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_ETA, SW_VISIBILITY
+from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_PAIR_FLOOR, SW_VISIBILITY
 from usvswarm.sensing.neighbours import build_cells as _build_cells
 from usvswarm.sensing.neighbours import row_range as _row_range
 from usvswarm.sensing.neighbours import stencil as _stencil
@@ -39,7 +39,7 @@ def _cell_coincident(k, perm, xs, ys, caps, cxs, cys, ncx, ncy, start, sorted_ke
     for row in range(r0, r1 + 1):
         lo, hi = _row_range(row, c0, c1, ncx, start, sorted_keys, dense)
         gx, gy = _span_coincident(perm[k], k, xs[k], ys[k], lo, hi, xs, ys, caps, perm, prm[SW_ALPHA],
-                                  prm[SW_BETA], 2.0 * prm[SW_ETA], eps * eps, eps)
+                                  prm[SW_BETA], prm[SW_PAIR_FLOOR], eps * eps, eps)
         sx += gx
         sy += gy
     return sx, sy

@@ -38,7 +38,7 @@ import math
 import numba
 import numpy as np
 
-from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_ETA, SW_VISIBILITY
+from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_PAIR_FLOOR, SW_VISIBILITY
 
 GOLDEN_ANGLE_RAD = math.pi * (3.0 - math.sqrt(5.0))
 # reassociation lets LLVM vectorise the pair sums (fixed order per input: deterministic);
@@ -65,9 +65,10 @@ def _coincident_term(i, j, dx, dy, d2, cap_j, alpha, beta, two_eta, eps):
 
 @numba.njit(cache=True, inline="always")
 def pair_params(swarm_params):
-    """(alpha, beta, 2 eta, R^2, eps, eps^2) of Eqs. (14), (17) from the packed parameters."""
+    """(alpha, beta, 2 eta, R^2, eps, eps^2) of Eqs. (14), (17) from the packed parameters
+    (2 eta: ``SW_PAIR_FLOOR``, which the barrier law may raise)."""
     eps = swarm_params[SW_EPS]
-    return (swarm_params[SW_ALPHA], swarm_params[SW_BETA], 2.0 * swarm_params[SW_ETA],
+    return (swarm_params[SW_ALPHA], swarm_params[SW_BETA], swarm_params[SW_PAIR_FLOOR],
             swarm_params[SW_VISIBILITY] ** 2, eps, eps * eps)
 
 

@@ -48,7 +48,10 @@ SW_SPEED_MAX = 8
 SW_METHOD = 9
 SW_CELL_LIST_ABOVE_N = 10
 SW_SKIN = 11
-SW_NPARAMS = 12
+#: the distance at which a pair's repulsion is singular, 2 eta (Eq. 17); the barrier law
+#: raises it to the spacing its margin needs (:func:`usvswarm.params.sensing.pair_floor_m`)
+SW_PAIR_FLOOR = 12
+SW_NPARAMS = 13
 
 # kernel codes of NeighbourMethod (as_array()[SW_METHOD])
 NB_AUTO = -1
@@ -270,7 +273,7 @@ class SwarmParams:
         return 5.0 * self.eta_m
 
     def as_array(self) -> np.ndarray:
-        """float64 (12,) array for the numba kernels (indices ``SW_*``)."""
+        """float64 (13,) array for the numba kernels (indices ``SW_*``)."""
         a = np.empty(SW_NPARAMS)
         a[SW_ALPHA] = self.alpha
         a[SW_BETA] = self.beta
@@ -284,6 +287,7 @@ class SwarmParams:
         a[SW_METHOD] = float(self.neighbours.code)
         a[SW_CELL_LIST_ABOVE_N] = float(self.cell_list_above_n)
         a[SW_SKIN] = self.verlet_skin_m
+        a[SW_PAIR_FLOOR] = 2.0 * self.eta_m
         return a
 
     def to_dict(self) -> dict:

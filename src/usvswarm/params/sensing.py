@@ -131,7 +131,8 @@ class SensingParams:
 
 
 # indices of BarrierParams.as_array()
-(BR_COLLISION, BR_GAIN, BR_Z, BR_LAG, BR_RANGE, BR_ITER, BR_DV, BR_SIGMA, BR_NPARAMS) = range(9)
+(BR_COLLISION, BR_GAIN, BR_Z, BR_LAG, BR_RANGE, BR_ITER, BR_DV, BR_SIGMA, BR_RECOVERY,
+ BR_NPARAMS) = range(10)
 
 
 #: the longest vehicle response time the filter takes (s; as ReferenceParams.predict_s)
@@ -179,9 +180,22 @@ class BarrierParams:
     iterations: passes of the cyclic projection (Dykstra) over the active constraints.
     velocity_uncertainty_mps: how much a neighbour's velocity may have changed since its
         state was heard (m/s): the margin grows by this times the state's age when it is
-        dead-reckoned (by the neighbour's speed when it is held; at most 100 m/s, the
-        fastest USV speed usvswarm accepts). 0.5 m/s: the aggregation term is saturated at
-        k_sat = 0.5 m/s and the common term u^g is the same for every vehicle.
+        dead-reckoned (by the neighbour's speed plus this when it is held; at most 100 m/s,
+        the fastest USV speed usvswarm accepts). 0.5 m/s: the aggregation term is saturated
+        at k_sat = 0.5 m/s and the common term u^g is the same for every vehicle.
+    recovery_mps: the fastest separation (m/s) the filter demands of a vehicle whose pair
+        is already inside its margin (h < 0, where gain |h| / 2 would grow without bound;
+        at most 100 m/s): a swarm started, or pushed by stale or noisy knowledge, inside
+        its margins then spreads at this speed instead of demanding from each vehicle
+        separations from all sides that no velocity meets. Outside the margin (h >= 0)
+        the constraint, and so the guarantee, is unchanged. 0.5 m/s, the aggregation
+        term's saturation k_sat: of a wider sweep than examples/robustness.toml (start
+        spacing down to 4 m, GNSS error to 1.5 m, 0.5 Hz radio with states held), 16 of
+        500 barrier runs collided uncapped, 6 with the cap (none with the cap in the
+        robustness sweep either way).
+
+    With the barrier law the swarm's aggregation also spaces the vehicles for these
+    margins: a pair's repulsion is singular at :func:`pair_floor_m` instead of 2 eta.
     """
 
     collision_m: float = 2.0
@@ -191,6 +205,7 @@ class BarrierParams:
     range_m: float = 15.0
     iterations: int = 8
     velocity_uncertainty_mps: float = 0.5
+    recovery_mps: float = 0.5
 
     def __post_init__(self):
         c = "BarrierParams"
@@ -201,6 +216,7 @@ class BarrierParams:
         _check(c, "lag_s", self.lag_s)
         _check(c, "velocity_uncertainty_mps", self.velocity_uncertainty_mps,
                hi=USV_SPEED_MAX_MPS)
+        _check(c, "recovery_mps", self.recovery_mps, strict=True, hi=USV_SPEED_MAX_MPS)
         it = self.iterations
         if isinstance(it, bool) or not isinstance(it, int) or not 1 <= it <= 100:
             raise ScenarioError(f"{c}.iterations must be an int in [1, 100], got {it!r}")
@@ -238,6 +254,7 @@ class BarrierParams:
         a[BR_ITER] = float(self.iterations)
         a[BR_DV] = self.velocity_uncertainty_mps
         a[BR_SIGMA] = sigma_rel_m
+        a[BR_RECOVERY] = self.recovery_mps
         return a
 
 
@@ -250,3 +267,27 @@ def pair_sigma_m(sensing: SensingParams) -> float:
     if sensing.relative:
         return float(sensing.relative_range_noise_m)
     return math.sqrt(2.0) * sensing.gnss_noise_m
+
+
+def typical_age_s(sensing: SensingParams) -> float:
+    """The age (s) a neighbour's last heard state typically reaches before the next one
+    arrives: latency + (1 / broadcast_hz) / (1 - packet_loss), a period stretched by the
+    messages lost; 0 with the ideal link or the relative sensor (it measures the current
+    geometry)."""
+    if sensing.ideal_comm or sensing.relative:
+        return 0.0
+    return sensing.latency_s + 1.0 / (sensing.broadcast_hz * (1.0 - sensing.packet_loss))
+
+
+def pair_floor_m(sensing: SensingParams, barrier: BarrierParams, two_eta_m: float,
+                 cruise_mps: float, visibility_m: float) -> float:
+    """The distance (m) at which the barrier law makes a pair's aggregation repulsion
+    singular (2 eta in Eq. 17): 2 eta, or the barrier's margin at the typical age of what
+    is known if that is larger, collision_m + z sigma + age (dv, + the cruise speed when
+    states are held), at most ``visibility_m``. So the swarm spreads to the spacing its
+    filter needs instead of packing inside the margins, where the filter's half-planes
+    leave no feasible reference; with ideal sensing it is 2 eta (the paper's law)."""
+    drift = barrier.velocity_uncertainty_mps + (0.0 if sensing.dead_reckoning else cruise_mps)
+    margin = (barrier.collision_m + barrier.confidence_z * pair_sigma_m(sensing)
+              + typical_age_s(sensing) * drift)
+    return float(min(max(two_eta_m, margin), max(two_eta_m, visibility_m)))

@@ -12,7 +12,7 @@ import math
 
 import numba
 
-from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_ETA, SW_VISIBILITY
+from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_PAIR_FLOOR, SW_VISIBILITY
 
 GOLDEN_ANGLE_RAD = math.pi * (3.0 - math.sqrt(5.0))
 
@@ -43,7 +43,7 @@ def aggregate_perceived(meas, active, offsets, index, p_pos, p_ok, p_act, swarm_
     """S_i (N, 2) into ``out`` from the perceived neighbours of each active vehicle."""
     alpha = swarm_params[SW_ALPHA]
     beta = swarm_params[SW_BETA]
-    two_eta = 2.0 * swarm_params[SW_ETA]
+    two_eta = swarm_params[SW_PAIR_FLOOR]
     eps = swarm_params[SW_EPS]
     r2 = swarm_params[SW_VISIBILITY] ** 2
     for i in numba.prange(offsets.shape[0] - 1):

@@ -11,10 +11,13 @@ v^_j, age a_j, all from :mod:`usvswarm.sensing.comm`):
 * margin D_ij = collision_m + z sigma + closing lag + a_j dv, with sigma the pair's
   relative position error std along n (GNSS or relative sensor, ``pair_sigma_m``),
   closing = max(0, -n . (v_i - v^_j)), and dv = ``velocity_uncertainty_mps`` when the state
-  is dead-reckoned (|v^_j| when it is held);
+  is dead-reckoned (|v^_j| + dv when it is held);
 * barrier h = d - D and the constraint n . (v - c) >= -gain h / 2 (responsibility shared
   with a neighbour that runs the same filter; c = u^g, the common term, which does not
-  change the pair's distance) or n . (v - v^_j) >= -gain h (a lost neighbour: all of it).
+  change the pair's distance) or n . (v - v^_j) >= -gain h (a lost neighbour: all of it);
+  inside the margin (h < 0) the right-hand side is capped at ``recovery_mps``, the
+  separation speed demanded (the screens below test the uncapped half-planes, which
+  imply the capped ones).
 
 The reference v is projected (Euclidean, i.e. minimally changed) on the intersection of
 these half-planes by Dykstra's cyclic projections, ``iterations`` passes; a reference that
@@ -49,6 +52,7 @@ from usvswarm.params.sensing import (
     BR_ITER,  # noqa: F401 - re-exported: the kernel tests read barrier.BR_ITER
     BR_LAG,
     BR_RANGE,
+    BR_RECOVERY,
     BR_SIGMA,
     BR_Z,
 )
@@ -56,12 +60,12 @@ from usvswarm.params.sensing import (
 
 @numba.njit(cache=True)
 def _half_plane(rx, ry, wx, wy, ux, uy, age, act, tie, ugx, ugy, lag, gain, base, dv,
-                dead_reckoning):
+                dead_reckoning, recovery):
     """(n_x, n_y, b) of the half-plane n . v >= b of a vehicle against one neighbour.
 
     ``r = (rx, ry)`` = p_i - p^_j and ``w`` = v_i - v^_j (measured), ``u`` = v^_j, ``age``
     and ``act`` what is known of j; ``tie`` (+1 if i < j else -1) orients n for coincident
-    predicted positions.
+    predicted positions; inside the margin the separation demanded is at most ``recovery``.
     """
     rx += lag * wx
     ry += lag * wy
@@ -71,10 +75,10 @@ def _half_plane(rx, ry, wx, wy, ux, uy, age, act, tie, ugx, ugy, lag, gain, base
     nx = rx / dd if apart else tie
     ny = ry / dd if apart else 0.0
     closing = max(0.0, -(nx * wx + ny * wy))
-    drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
+    drift = dv if dead_reckoning else dv + math.sqrt(ux * ux + uy * uy)
     h = d - (base + closing * lag + age * drift)
-    b_shared = nx * ugx + ny * ugy - 0.5 * gain * h
-    b_whole = nx * ux + ny * uy - gain * h
+    b_shared = nx * ugx + ny * ugy + min(-0.5 * gain * h, recovery)
+    b_whole = nx * ux + ny * uy + min(-gain * h, recovery)
     return nx, ny, b_shared if act else b_whole
 
 
@@ -93,6 +97,7 @@ def constraints(i, lo, hi, meas, vel, index, p_pos, p_vel, p_age, p_ok, p_act, u
     see :func:`usvswarm.sensing.stage.fill_direct` for ideal sensing) into
     ``cn[e] = (n_x, n_y, b, on)``; returns how many are on."""
     rng2, lag, gain, base, dv = barrier_terms(barrier)
+    recovery = barrier[BR_RECOVERY]
     m = 0
     for e in range(lo, hi):
         cn[e, 3] = 0.0
@@ -104,7 +109,7 @@ def constraints(i, lo, hi, meas, vel, index, p_pos, p_vel, p_age, p_ok, p_act, u
             continue
         nx, ny, b = _half_plane(rx, ry, vel[i, 0] - ux, vel[i, 1] - uy, ux, uy, p_age[e],
                                 p_act[e], 1.0 if i < index[e] else -1.0, ugx, ugy, lag, gain,
-                                base, dv, dead_reckoning)
+                                base, dv, dead_reckoning, recovery)
         cn[e, 0] = nx
         cn[e, 1] = ny
         cn[e, 2] = b
@@ -151,7 +156,7 @@ def _screen(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx,
     for e in range(lo, hi):
         ux = p_vel[e, 0]
         uy = p_vel[e, 1]
-        drift = dv if dead_reckoning else math.sqrt(ux * ux + uy * uy)
+        drift = dv if dead_reckoning else dv + math.sqrt(ux * ux + uy * uy)
         c += p_ok[e] & _maybe_broken(mx - p_pos[e, 0], my - p_pos[e, 1], vix - ux, viy - uy,
                                      ux, uy, p_age[e], p_act[e], vx, vy, ugx, ugy, rng2, lag,
                                      gain, base, drift)

@@ -48,9 +48,9 @@ from usvswarm.guidance.swarm import SwarmParams, land_lookup
 from usvswarm.guidance.virtual_target import VirtualTargetParams
 from usvswarm.memory import check_fits
 from usvswarm.numerics import compiled_variant
-from usvswarm.params.guidance import SW_SPEED_MAX, SW_SPEED_MIN
+from usvswarm.params.guidance import SW_PAIR_FLOOR, SW_SPEED_MAX, SW_SPEED_MIN
 from usvswarm.params.reference import RF_ON, RF_PREDICT, ReferenceParams
-from usvswarm.params.sensing import BarrierParams, SensingParams
+from usvswarm.params.sensing import BarrierParams, SensingParams, pair_floor_m
 from usvswarm.params.sim import MAX_STEPS, MIN_DT_S, Formation, SimConfig
 from usvswarm.params.vehicles import OtterParams, VehicleModel
 from usvswarm.sensing.stage import F_BARRIER, F_PERCEIVE, no_lists
@@ -321,6 +321,10 @@ def simulate(
     nb = neighbour_state_for(pos, swarm)  # Verlet list kept across steps (empty if unused)
     sens = _sensing_tuple(sensing, barrier, reference, swarm, model, vehicle_params, pos, state,
                           int(seed))
+    sw_arr = swarm.as_array()
+    if barrier is not None:  # the spacing the filter's margins need (2 eta when ideal)
+        sw_arr[SW_PAIR_FLOOR] = pair_floor_m(sensing, barrier, 2.0 * swarm.eta_m, vt.speed_mps,
+                                             swarm.visibility_m)
     if use_noise and rng is None:
         raise SimulationError("gps_noise_m > 0 needs an rng")
     k = 0
@@ -347,7 +351,7 @@ def simulate(
             else:
                 noise = np.zeros((1, 1, 2))
             done = advance(m, k, dt, state, s_vt, loss_t, noise, use_noise, table.ds_m, px, py,
-                           ppsi, land_index, res, cur2, cur12, vt_arr, swarm.as_array(),
+                           ppsi, land_index, res, cur2, cur12, vt_arr, sw_arr,
                            model_id, veh_p, record_every, rec, status, nb, sens, traf)
             k += done
             if progress is not None:
@@ -364,7 +368,7 @@ def simulate(
             # final sample at t_max (state after the last step)
             advance(1, k, dt, state.copy(), s_vt.copy(), loss_t, np.zeros((1, 1, 2)), False,
                     table.ds_m, px, py, ppsi, land_index, res, cur2, cur12, vt_arr,
-                    swarm.as_array(), model_id, veh_p, 1, rec, np.zeros(3), nb,
+                    sw_arr, model_id, veh_p, 1, rec, np.zeros(3), nb,
                     _copy_sens(sens), hook.kernel_ships(k, 1) if hook is not None else no_ships)
     finally:
         numba.set_num_threads(saved_threads)
