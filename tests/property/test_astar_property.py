@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from usvswarm.errors import NoPathError
+from usvswarm.errors import NoPathError, PlanningError
 from usvswarm.planning.astar import _astar, astar
 from usvswarm.planning.search_choice import LengthSearch, mask_stats
 from usvswarm.planning.waypoints import prune_waypoints, segment_visible
@@ -165,6 +165,11 @@ def test_gridded_current_time_equals_dijkstra(case, seed, cmax):
     rng = np.random.default_rng(seed)
     # some cells have |c| > V: only downstream moves are possible there
     field = rng.uniform(-cmax, cmax, size=(2,) + trav.shape) / math.sqrt(2)
+    if np.all(np.hypot(field[0], field[1])[trav] >= 1.0):
+        # no cell where a course can be held: the planner says so (a tiny map drew it)
+        with pytest.raises(PlanningError, match="no course can be held"):
+            _run(trav, s, t, 2.0, current_field=field, speed_mps=1.0)
+        return
     _run(trav, s, t, 2.0, current_field=field, speed_mps=1.0)
 
 

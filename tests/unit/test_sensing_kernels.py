@@ -207,7 +207,51 @@ def _dykstra_all_passes(v, rows, iterations, on=None):
             px, py = (yx - s * nx, yy - s * ny) if s < 0.0 else (yx, yy)
             corr[e] = [yx - px, yy - py]
             vx, vy = px, py
-    return vx, vy
+    return _least_violation_fallback(v, (vx, vy), rows, on)
+
+
+def _violation2(v, rows, on):
+    s = 0.0
+    for (nx, ny, b), o in zip(rows, on):
+        g = b - (nx * v[0] + ny * v[1])
+        if o and g > 0.0:
+            s += g * g
+    return s
+
+
+def _least_violation_fallback(v0, v, rows, on):
+    """project()'s last step: past barrier.INFEASIBLE_TOL2, the averaged projections from
+    the reference, if they break the half-planes less."""
+    if _violation2(v, rows, on) <= barrier.INFEASIBLE_TOL2:
+        return v
+    lx, ly = float(v0[0]), float(v0[1])
+    for _ in range(barrier.LS_ITER):
+        gx = gy = 0.0
+        m = 0
+        for (nx, ny, b), o in zip(rows, on):
+            g = b - (nx * lx + ny * ly)
+            if o and g > 0.0:
+                gx += g * nx
+                gy += g * ny
+                m += 1
+        if m == 0:
+            break
+        lx += gx / m
+        ly += gy / m
+    return (lx, ly) if _violation2((lx, ly), rows, on) < _violation2(v, rows, on) else v
+
+
+def test_projection_of_half_planes_with_no_common_point_breaks_them_least():
+    # hemmed in on four sides, each asking 0.5 m/s away: no v meets all four; the cyclic
+    # projection ends on the last one it visited, the fallback keeps to the middle
+    rows = [(1.0, 0.0, 0.5), (-1.0, 0.0, 0.5), (0.0, 1.0, 0.5), (0.0, -1.0, 0.5)]
+    cn = np.array([[nx, ny, b, 1.0] for nx, ny, b in rows])
+    vx, vy, changed = barrier.project(0.3, 0.1, 0, 4, cn, np.zeros((4, 2)), 8)
+    assert changed and abs(vx) < 1e-6 and abs(vy) < 1e-6
+    # a feasible set is still projected on exactly (the fallback never acts)
+    rows = [(1.0, 0.0, 0.5), (0.0, 1.0, 0.5)]
+    cn = np.array([[nx, ny, b, 1.0] for nx, ny, b in rows])
+    assert barrier.project(0.0, 0.0, 0, 2, cn, np.zeros((2, 2)), 8)[:2] == (0.5, 0.5)
 
 
 @settings(max_examples=120, deadline=None)
@@ -285,7 +329,6 @@ def test_held_states_count_the_neighbours_speed_and_its_uncertainty():
     # from where it was heard: the margin of a pair 7.5 m apart (2 + 4 x 1.5 = 8 m) binds
     pos = np.array([[0.0, 0.0], [7.5, 0.0]])
     vel = np.array([[0.0, 0.0], [1.0, 0.0]])
-    vref = np.array([[1.0, 0.0], [1.0, 0.0]])
     bp = BarrierParams(lag_s=0.0, velocity_uncertainty_mps=0.5).as_array(0.0)
     n = 2
     off, idx = neighbours.csr_within(pos, 100.0)

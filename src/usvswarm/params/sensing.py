@@ -189,10 +189,12 @@ class BarrierParams:
         its margins then spreads at this speed instead of demanding from each vehicle
         separations from all sides that no velocity meets. Outside the margin (h >= 0)
         the constraint, and so the guarantee, is unchanged. 0.5 m/s, the aggregation
-        term's saturation k_sat: of a wider sweep than examples/robustness.toml (start
-        spacing down to 4 m, GNSS error to 1.5 m, 0.5 Hz radio with states held), 16 of
-        500 barrier runs collided uncapped, 6 with the cap (none with the cap in the
-        robustness sweep either way).
+        term's saturation k_sat. In a wider sweep than examples/robustness.toml (start
+        spacing down to 4 m, GNSS error to 1.5 m, 0.5 Hz radio with states held; its
+        header) 16 of 500 barrier runs collided with neither this cap nor
+        :func:`pair_floor_m`; 13 of those 16 still did with the floor alone, 6 with both;
+        9 of the 500 with both, 3 with both and the least-violation reference of
+        :func:`usvswarm.sensing.barrier.project` (the robustness sweep: none, each time).
 
     With the barrier law the swarm's aggregation also spaces the vehicles for these
     margins: a pair's repulsion is singular at :func:`pair_floor_m` instead of 2 eta.

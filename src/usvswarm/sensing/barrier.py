@@ -22,7 +22,8 @@ v^_j, age a_j, all from :mod:`usvswarm.sensing.comm`):
 The reference v is projected (Euclidean, i.e. minimally changed) on the intersection of
 these half-planes by Dykstra's cyclic projections, ``iterations`` passes; a reference that
 already satisfies them is returned unchanged (the usual case: the filter acts only when a
-pair is about to breach its margin). With ideal sensing and the paper's spacing (>= 7 m,
+pair is about to breach its margin). Half-planes with no common point (a vehicle hemmed in
+inside its margins) get the reference that breaks them least (summed squares) instead. With ideal sensing and the paper's spacing (>= 7 m,
 margin 2 m + closing lag) the constraints are inactive, so the paper's figures of merit
 are kept.
 
@@ -344,13 +345,63 @@ def violated(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx
                    rng2, lag, gain, base, dv, dead_reckoning) > 0
 
 
+#: summed squared violation (m/s)^2 past which :func:`project` takes the least-violation
+#: reference (the half-planes have no common point)
+INFEASIBLE_TOL2 = 1e-6
+#: averaged-projection iterations of :func:`least_violation`
+LS_ITER = 32
+
+
+@numba.njit(cache=True, inline="always")
+def violation2(vx, vy, lo, hi, cn):
+    """Sum over the on half-planes [lo, hi) of ``cn`` of (b - n . v)_+^2."""
+    s = 0.0
+    for e in range(lo, hi):
+        if cn[e, 3] != 0.0:
+            g = cn[e, 2] - (cn[e, 0] * vx + cn[e, 1] * vy)
+            s += g * g if g > 0.0 else 0.0
+    return s
+
+
+@numba.njit(cache=True, inline="always")
+def least_violation(vx, vy, lo, hi, cn):
+    """A reference of least summed squared violation of the on half-planes, from (vx, vy):
+    ``LS_ITER`` averaged projections (each step the mean of the moves onto the broken
+    half-planes; Cimmino's method, which for half-planes with no common point tends to a
+    least-squares point, where a cyclic projection cycles)."""
+    for _ in range(LS_ITER):
+        gx = 0.0
+        gy = 0.0
+        m = 0
+        for e in range(lo, hi):
+            if cn[e, 3] != 0.0:
+                g = cn[e, 2] - (cn[e, 0] * vx + cn[e, 1] * vy)
+                if g > 0.0:
+                    gx += g * cn[e, 0]
+                    gy += g * cn[e, 1]
+                    m += 1
+        if m == 0:
+            break
+        vx += gx / m
+        vy += gy / m
+    return vx, vy
+
+
 @numba.njit(cache=True, inline="always")
 def project(vx, vy, lo, hi, cn, corr, iterations):
     """Dykstra's projection of (vx, vy) on {v : n_e . v >= b_e, e in [lo, hi) on}; unchanged
     (and False) if inside. ``iterations`` passes, fewer when a pass leaves the iterate and
     every correction as they were, bit for bit: every later pass would repeat it. Within a
     pass, a half-plane that holds with no correction is passed over (its step would leave
-    everything as it is): most of a vehicle's half-planes are slack."""
+    everything as it is): most of a vehicle's half-planes are slack. If the passes end
+    outside some half-plane by more than ``INFEASIBLE_TOL2`` (squared, summed), the
+    half-planes have no common point (or were not reached): Dykstra's iterate then sits
+    on the last ones it visited, wherever the candidate order put them, and the
+    reference of least squared violation (:func:`least_violation`) is taken instead if
+    it breaks them less (a vehicle hemmed in on all sides keeps to the common term
+    instead of dashing at one neighbour to leave another)."""
+    v0x = vx
+    v0y = vy
     inside = True
     for e in range(lo, hi):
         if cn[e, 3] != 0.0 and cn[e, 0] * vx + cn[e, 1] * vy < cn[e, 2]:
@@ -392,4 +443,9 @@ def project(vx, vy, lo, hi, cn, corr, iterations):
             vy = py
         if not moved:
             break
+    if violation2(vx, vy, lo, hi, cn) > INFEASIBLE_TOL2:  # no v meets them all (or not yet)
+        lx, ly = least_violation(v0x, v0y, lo, hi, cn)
+        if violation2(lx, ly, lo, hi, cn) < violation2(vx, vy, lo, hi, cn):
+            vx = lx
+            vy = ly
     return vx, vy, True
