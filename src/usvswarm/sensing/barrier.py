@@ -23,9 +23,9 @@ The reference v is projected (Euclidean, i.e. minimally changed) on the intersec
 these half-planes by Dykstra's cyclic projections, ``iterations`` passes; a reference that
 already satisfies them is returned unchanged (the usual case: the filter acts only when a
 pair is about to breach its margin). Half-planes with no common point (a vehicle hemmed in
-inside its margins) get the reference that breaks them least (summed squares) instead. With ideal sensing and the paper's spacing (>= 7 m,
-margin 2 m + closing lag) the constraints are inactive, so the paper's figures of merit
-are kept.
+inside its margins) get the reference that breaks them least (summed squares) instead.
+With ideal sensing and the paper's spacing (>= 7 m, margin 2 m + closing lag) the
+constraints are inactive, so the paper's figures of merit are kept.
 
 With ideal sensing the screen runs over the guidance's Verlet list
 (:func:`usvswarm.sensing.stage.barrier_stage_slots`), and a screened vehicle keeps a slack
@@ -59,6 +59,14 @@ from usvswarm.params.sensing import (
 )
 
 
+@numba.njit(cache=True, inline="always")
+def _drift(ux, uy, dv, dead_reckoning):
+    """How fast (m/s) what is known of a neighbour (its last heard velocity ``u``) drifts
+    from where it is: dv when dead-reckoned, |u| + dv when held (the half-plane and its
+    screen, :func:`_half_plane` and :func:`_screen`, share it)."""
+    return dv if dead_reckoning else dv + math.sqrt(ux * ux + uy * uy)
+
+
 @numba.njit(cache=True)
 def _half_plane(rx, ry, wx, wy, ux, uy, age, act, tie, ugx, ugy, lag, gain, base, dv,
                 dead_reckoning, recovery):
@@ -76,7 +84,7 @@ def _half_plane(rx, ry, wx, wy, ux, uy, age, act, tie, ugx, ugy, lag, gain, base
     nx = rx / dd if apart else tie
     ny = ry / dd if apart else 0.0
     closing = max(0.0, -(nx * wx + ny * wy))
-    drift = dv if dead_reckoning else dv + math.sqrt(ux * ux + uy * uy)
+    drift = _drift(ux, uy, dv, dead_reckoning)
     h = d - (base + closing * lag + age * drift)
     b_shared = nx * ugx + ny * ugy + min(-0.5 * gain * h, recovery)
     b_whole = nx * ux + ny * uy + min(-gain * h, recovery)
@@ -157,7 +165,7 @@ def _screen(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx,
     for e in range(lo, hi):
         ux = p_vel[e, 0]
         uy = p_vel[e, 1]
-        drift = dv if dead_reckoning else dv + math.sqrt(ux * ux + uy * uy)
+        drift = _drift(ux, uy, dv, dead_reckoning)
         c += p_ok[e] & _maybe_broken(mx - p_pos[e, 0], my - p_pos[e, 1], vix - ux, viy - uy,
                                      ux, uy, p_age[e], p_act[e], vx, vy, ugx, ugy, rng2, lag,
                                      gain, base, drift)
@@ -443,9 +451,10 @@ def project(vx, vy, lo, hi, cn, corr, iterations):
             vy = py
         if not moved:
             break
-    if violation2(vx, vy, lo, hi, cn) > INFEASIBLE_TOL2:  # no v meets them all (or not yet)
+    left = violation2(vx, vy, lo, hi, cn)
+    if left > INFEASIBLE_TOL2:  # no v meets them all (or not yet)
         lx, ly = least_violation(v0x, v0y, lo, hi, cn)
-        if violation2(lx, ly, lo, hi, cn) < violation2(vx, vy, lo, hi, cn):
+        if violation2(lx, ly, lo, hi, cn) < left:
             vx = lx
             vy = ly
     return vx, vy, True
