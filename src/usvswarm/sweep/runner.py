@@ -161,16 +161,17 @@ def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, r
     paired: list[dict] = []
     if summary or "safety" in spec.axis_names:
         df = load_runs(journal.path)
-    if summary:
-        from usvswarm.sweep.summary import write_sweep_summary
-
-        summary_path = write_sweep_summary(out, df, spec.axis_names,
-                                           dump_spec(spec), title=f"usvswarm sweep: {spec.name}")
     if "safety" in spec.axis_names:
         from usvswarm.sweep.stats import law_table, paired_outcomes
 
         laws = law_table(df)
         paired = paired_outcomes(df, spec.axis_names)
+    if summary:
+        from usvswarm.sweep.summary import write_sweep_summary
+
+        summary_path = write_sweep_summary(out, df, spec.axis_names,
+                                           dump_spec(spec), title=f"usvswarm sweep: {spec.name}",
+                                           laws=laws, paired=paired)
     counts = journal.counts()
     return SweepResult(out, len(runs), len(todo), counts[RunStatus.OK], counts[RunStatus.ERROR],
                        journal.n_success(), summary_path, time.perf_counter() - t_start, laws,

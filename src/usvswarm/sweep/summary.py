@@ -14,9 +14,12 @@ from usvswarm.sweep import stats
 
 
 def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
-                        title: str = "usvswarm sweep") -> Path:
+                        title: str = "usvswarm sweep", laws: list[dict] | None = None,
+                        paired: list[dict] | None = None) -> Path:
     """Write ``out_dir/figures/*.png`` and the self-contained ``out_dir/summary.html`` of the
-    rows ``df`` (:func:`usvswarm.sweep.load_runs`) swept over ``axes``."""
+    rows ``df`` (:func:`usvswarm.sweep.load_runs`) swept over ``axes``. ``laws``, ``paired``:
+    :func:`~usvswarm.sweep.stats.law_table` and :func:`~usvswarm.sweep.stats.paired_outcomes`
+    of ``df`` if the caller has them (else computed here when ``axes`` has the safety law)."""
     from usvswarm.fileio import write_text
     from usvswarm.viz.sweep_figures import make_sweep_figures, render_sweep_summary
 
@@ -24,7 +27,11 @@ def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
     tables = {a: stats.success_table(df, a) for a in axes}
     # an axis with a single value is a constant of the sweep: tabled, not plotted
     plotted = [a for a in axes if len(tables[a]) > 1]
-    law_rows = stats.law_table(df) if stats.LAW_COLUMN in axes else []
+    law_rows = []
+    if stats.LAW_COLUMN in axes:
+        law_rows = stats.law_table(df) if laws is None else laws
+        if law_rows and paired is None:
+            paired = stats.paired_outcomes(df, axes)
     by_law = {}
     if law_rows:  # every axis table and figure side by side for each safety law
         by_law = {a: stats.success_by(df, a) for a in axes if a != stats.LAW_COLUMN}
@@ -39,7 +46,7 @@ def write_sweep_summary(out_dir, df, axes: list[str], sweep_toml: str,
                                  stats.collision_distance(df))
     page = render_sweep_summary(stats.overview(df), tables, xte, stats.failed_runs(df), figures,
                                 sweep_toml, title, laws=law_rows, by_law=by_law,
-                                paired=stats.paired_outcomes(df, axes) if law_rows else [])
+                                paired=paired if law_rows else [])
     return write_text(Path(out_dir) / "summary.html", page)
 
 
