@@ -460,3 +460,16 @@ def test_success_figure_counts_do_not_overlap(n_points, laws):
                 assert not boxes[a].overlaps(boxes[b]), (ax.texts[a].get_text(), a, b)
     finally:
         close_figure(fig)
+
+
+def test_law_table_page_keeps_a_wilson_bound_below_100_percent():
+    """1000 of 1000 runs: the page says [99.6%, 100.0%] as the CLI does, not [100 %, 100 %]."""
+    from usvswarm.sweep.stats import wilson_interval
+    from usvswarm.viz.sweep_figures import law_table_html
+
+    lo, hi = wilson_interval(1000, 1000)
+    row = {"law": "barrier", "runs": 1000, "successes": 1000, "rate": 1.0, "lo": lo, "hi": hi,
+           "near_misses": 0, "runs_near_miss": 0, "collisions": 0, "runs_collision": 0,
+           "runs_grounding": 0, "min_sep_m": 3.8, "min_sep_p05_m": 4.2, "arrived": 1000,
+           "arrive_s": 1081.0, "arrive_lo_s": 1072.0, "arrive_hi_s": 1090.0}
+    assert "100.0% [99.6%, 100.0%]" in law_table_html([row])

@@ -255,7 +255,8 @@ def law_table_html(laws: list[dict]) -> str:
          "min true separation (m)", "5th pct of min separation (m)", "arrived",
          "time to arrive, mean (t 95 % CI) (s)"],
         [[r["law"], r["runs"], r["successes"],
-          f"{_pct(r['rate'])} [{_pct(r['lo'])}, {_pct(r['hi'])}]",
+          # one decimal, as the CLI prints it: a Wilson bound of 99.6 % is not 100 %
+          f"{_pct1(r['rate'])} [{_pct1(r['lo'])}, {_pct1(r['hi'])}]",
           f"{r['near_misses']} ({r['runs_near_miss']})",
           f"{r['collisions']} ({r['runs_collision']})", r["runs_grounding"],
           _num(r["min_sep_m"]), _num(r["min_sep_p05_m"]), r["arrived"],
