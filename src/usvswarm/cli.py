@@ -117,7 +117,7 @@ def _run_and_report(sc, args) -> int:
     out = Path(args.out) if args.out else _default_out()
     if _kernels_not_cached():  # on stdout: stderr is the one line of an error, if one follows
         print("usvswarm: compiling the simulation kernels (the first run after an install or "
-              "upgrade: 2-3 minutes on 2 cores; later runs load them from the cache)",
+              "upgrade: about 1.5 minutes on 2 cores; later runs load them from the cache)",
               flush=True)
     bar = None
     if _progress_enabled(args):

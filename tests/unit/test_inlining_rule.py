@@ -1,0 +1,103 @@
+"""The inlining rule of docs/ARCHITECTURE.md, held by reading every numba decorator.
+
+``inline="always"`` inlines a kernel into its caller in numba's own IR, before type
+inference: the only way a ``prange`` in it runs on threads inside a ``parallel=True``
+entry point, but the caller is then typed with the whole inlined body, every time, and the
+first run after an install waits for it (numba's front end, not LLVM, took most of a
+2-minute first ``usvswarm demo`` when every helper was inlined so). Any other helper meant
+to be inlined is ``forceinline=True``: compiled once per signature, cached, and inlined by
+LLVM, so the machine code is the same. The rule: a function marked ``inline="always"`` has a ``prange``
+in its body or calls a function that needs one (transitively); a function with a
+``prange`` is never ``forceinline=True`` (LLVM cannot make its loop parallel). A synthetic
+module shows the checker catches both mistakes.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parents[2] / "src" / "usvswarm"
+
+
+def _decorator_kind(node: ast.FunctionDef) -> str | None:
+    for d in node.decorator_list:
+        for kw in d.keywords if isinstance(d, ast.Call) else ():
+            if kw.arg == "inline" and getattr(kw.value, "value", None) == "always":
+                return "ir"
+            if kw.arg == "forceinline" and getattr(kw.value, "value", None) is True:
+                return "llvm"
+    return None
+
+
+def _code(node: ast.FunctionDef) -> list[ast.stmt]:
+    """The body without its docstring (which may name ``prange``)."""
+    body = node.body
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]
+    return body
+
+
+def inlining_violations(files) -> list[str]:
+    """Where the rule is broken, as 'path:line name: why'."""
+    funcs = {}  # name -> [(path, node, kind, has prange, names called)]
+    for path in files:
+        tree = ast.parse(Path(path).read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.FunctionDef):
+                continue
+            nodes = [n for s in _code(node) for n in ast.walk(s)]
+            has_prange = any(isinstance(n, ast.Attribute) and n.attr == "prange"
+                             or isinstance(n, ast.Name) and n.id == "prange" for n in nodes)
+            called = {n.func.id if isinstance(n.func, ast.Name) else n.func.attr
+                      for n in nodes if isinstance(n, ast.Call)
+                      and isinstance(n.func, (ast.Name, ast.Attribute))}
+            funcs.setdefault(node.name, []).append(
+                (path, node, _decorator_kind(node), has_prange, called))
+    needs = {name for name, defs in funcs.items() if any(d[3] for d in defs)}
+    grown = True
+    while grown:  # ... and whatever calls one of them
+        grown = False
+        for name, defs in funcs.items():
+            if name not in needs and any(c in needs for d in defs for c in d[4]):
+                needs.add(name)
+                grown = True
+    out = []
+    for name, defs in funcs.items():
+        for path, node, kind, has_prange, _ in defs:
+            where = f"{path}:{node.lineno} {name}"
+            if kind == "ir" and name not in needs:
+                out.append(f"{where}: inline=\"always\" without a prange to carry "
+                           "(use forceinline=True)")
+            if kind == "llvm" and has_prange:
+                out.append(f"{where}: forceinline=True on a prange kernel (its loop would "
+                           "not thread; use inline=\"always\")")
+    return out
+
+
+def test_package_follows_the_inlining_rule():
+    files = sorted(SRC.rglob("*.py"))
+    assert len(files) > 50
+    assert inlining_violations(files) == []
+
+
+def test_checker_catches_both_mistakes(tmp_path):
+    mod = tmp_path / "m.py"
+    mod.write_text(
+        "import numba\n"
+        "@numba.njit(inline=\"always\")\n"
+        "def helper(x):\n"
+        "    '''no prange here, though the docstring says prange'''\n"
+        "    return x + 1\n"
+        "@numba.njit(forceinline=True)\n"
+        "def loop(a):\n"
+        "    for i in numba.prange(a.shape[0]):\n"
+        "        a[i] = helper(a[i])\n"
+        "@numba.njit(inline=\"always\")\n"
+        "def caller(a):\n"
+        "    loop(a)\n",
+        encoding="utf-8")
+    found = inlining_violations([mod])
+    assert len(found) == 2, found
+    assert any("helper" in f and "forceinline=True)" in f for f in found)
+    assert any("loop" in f and "would not thread" in f for f in found)
