@@ -6,9 +6,9 @@ entry point, but the caller is then typed with the whole inlined body, every tim
 first run after an install waits for it (numba's front end, not LLVM, took most of a
 2-minute first ``usvswarm demo`` when every helper was inlined so). Any other helper meant
 to be inlined is ``forceinline=True``: compiled once per signature, cached, and inlined by
-LLVM, so the machine code is the same. The rule: a function marked ``inline="always"`` has a ``prange``
-in its body or calls a function that needs one (transitively); a function with a
-``prange`` is never ``forceinline=True`` (LLVM cannot make its loop parallel). A synthetic
+LLVM, so the machine code is the same. The rule: a function marked ``inline="always"``
+has a ``prange`` in its body or calls a function that needs one (transitively); a
+function with a ``prange`` is never ``forceinline=True`` (LLVM cannot make its loop parallel). A synthetic
 module shows the checker catches both mistakes.
 """
 
