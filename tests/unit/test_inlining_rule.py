@@ -8,8 +8,8 @@ first run after an install waits for it (numba's front end, not LLVM, took most 
 to be inlined is ``forceinline=True``: compiled once per signature, cached, and inlined by
 LLVM, so the machine code is the same. The rule: a function marked ``inline="always"``
 has a ``prange`` in its body or calls a function that needs one (transitively); a
-function with a ``prange`` is never ``forceinline=True`` (LLVM cannot make its loop parallel). A synthetic
-module shows the checker catches both mistakes.
+function with a ``prange`` is never ``forceinline=True`` (LLVM cannot make its loop
+parallel). A synthetic module shows the checker catches both mistakes.
 """
 
 from __future__ import annotations
