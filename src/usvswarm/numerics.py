@@ -85,7 +85,7 @@ _S3, _S5, _S7, _S9, _S11, _S13, _S15, _S17 = [(-1) ** k / math.factorial(2 * k +
 _C4, _C6, _C8, _C10, _C12, _C14, _C16 = [(-1) ** k / math.factorial(2 * k) for k in range(2, 9)]
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def sincos(x):
     """(sin x, cos x) without branches, within about 1 ulp for |x| < 2^20 (rad).
 

@@ -6,10 +6,12 @@ entry point, but the caller is then typed with the whole inlined body, every tim
 first run after an install waits for it (numba's front end, not LLVM, took most of a
 2-minute first ``usvswarm demo`` when every helper was inlined so). Any other helper meant
 to be inlined is ``forceinline=True``: compiled once per signature, cached, and inlined by
-LLVM, so the machine code is the same. The rule: a function marked ``inline="always"``
+LLVM, so the machine code is the same, with its error model named (a separately
+compiled helper would otherwise take that of whichever caller compiles it first, which
+numba's cache key does not hold). The rule: a function marked ``inline="always"``
 has a ``prange`` in its body or calls a function that needs one (transitively); a
 function with a ``prange`` is never ``forceinline=True`` (LLVM cannot make its loop
-parallel). A synthetic module shows the checker catches both mistakes.
+parallel). A synthetic module shows the checker catches each mistake.
 """
 
 from __future__ import annotations
@@ -21,12 +23,15 @@ SRC = Path(__file__).resolve().parents[2] / "src" / "usvswarm"
 
 
 def _decorator_kind(node: ast.FunctionDef) -> str | None:
+    """"ir" (inline="always"), "llvm" (forceinline=True with an error model), "llvm?"
+    (forceinline=True without one) or None."""
     for d in node.decorator_list:
-        for kw in d.keywords if isinstance(d, ast.Call) else ():
-            if kw.arg == "inline" and getattr(kw.value, "value", None) == "always":
-                return "ir"
-            if kw.arg == "forceinline" and getattr(kw.value, "value", None) is True:
-                return "llvm"
+        kws = {kw.arg: getattr(kw.value, "value", None)
+               for kw in (d.keywords if isinstance(d, ast.Call) else ())}
+        if kws.get("inline") == "always":
+            return "ir"
+        if kws.get("forceinline") is True:
+            return "llvm" if "error_model" in kws else "llvm?"
     return None
 
 
@@ -69,7 +74,10 @@ def inlining_violations(files) -> list[str]:
             if kind == "ir" and name not in needs:
                 out.append(f"{where}: inline=\"always\" without a prange to carry "
                            "(use forceinline=True)")
-            if kind == "llvm" and has_prange:
+            if kind == "llvm?":
+                out.append(f"{where}: forceinline=True without an error_model (it would "
+                           "take the first caller's, and numba's cache key does not hold it)")
+            if kind in ("llvm", "llvm?") and has_prange:
                 out.append(f"{where}: forceinline=True on a prange kernel (its loop would "
                            "not thread; use inline=\"always\")")
     return out
@@ -81,7 +89,7 @@ def test_package_follows_the_inlining_rule():
     assert inlining_violations(files) == []
 
 
-def test_checker_catches_both_mistakes(tmp_path):
+def test_checker_catches_each_mistake(tmp_path):
     mod = tmp_path / "m.py"
     mod.write_text(
         "import numba\n"
@@ -89,15 +97,19 @@ def test_checker_catches_both_mistakes(tmp_path):
         "def helper(x):\n"
         "    '''no prange here, though the docstring says prange'''\n"
         "    return x + 1\n"
-        "@numba.njit(forceinline=True)\n"
+        "@numba.njit(forceinline=True, error_model=\"numpy\")\n"
         "def loop(a):\n"
         "    for i in numba.prange(a.shape[0]):\n"
         "        a[i] = helper(a[i])\n"
         "@numba.njit(inline=\"always\")\n"
         "def caller(a):\n"
-        "    loop(a)\n",
+        "    loop(a)\n"
+        "@numba.njit(forceinline=True)\n"
+        "def plain(x):\n"
+        "    return x / 2.0\n",
         encoding="utf-8")
     found = inlining_violations([mod])
-    assert len(found) == 2, found
+    assert len(found) == 3, found
     assert any("helper" in f and "forceinline=True)" in f for f in found)
     assert any("loop" in f and "would not thread" in f for f in found)
+    assert any("plain" in f and "without an error_model" in f for f in found)

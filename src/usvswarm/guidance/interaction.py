@@ -63,7 +63,7 @@ def _coincident_term(i, j, dx, dy, d2, cap_j, alpha, beta, two_eta, eps):
     return -eps * ux * w, -eps * uy * w
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def pair_params(swarm_params):
     """(alpha, beta, 2 eta, R^2, eps, eps^2) of Eqs. (14), (17) from the packed parameters
     (2 eta: ``SW_PAIR_FLOOR``, which the barrier law may raise)."""
@@ -72,7 +72,7 @@ def pair_params(swarm_params):
             swarm_params[SW_VISIBILITY] ** 2, eps, eps * eps)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def g_weight(d2, cap, alpha, beta, two_eta, r2, eps, eps2):
     """w of the pair term g(y) = -y w (Eqs. 14, 17) at |y|^2 = d2: alpha - beta / max(d -
     2 eta, eps) capped at ``cap`` for eps <= d <= R, else 0 (branch-free: the sums over
@@ -82,7 +82,7 @@ def g_weight(d2, cap, alpha, beta, two_eta, r2, eps, eps2):
     return w if ((d2 <= r2) & (d2 >= eps2)) else 0.0
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def coincident_or_zero(i, j, dx, dy, cap, alpha, beta, two_eta, eps, eps2):
     """:func:`_coincident_term` of the pair (i, j) if d < eps, else (0, 0)."""
     d2 = dx * dx + dy * dy
@@ -161,7 +161,7 @@ def interaction_sum_all_pairs(positions, active, swarm_params, out):
         out[i, 1] = sy
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _saturate(sx, sy, k_sat):
     """Eq. (16) for one vehicle: k_sat S / (1 + ||S||)."""
     f = k_sat / (1.0 + math.sqrt(sx * sx + sy * sy))

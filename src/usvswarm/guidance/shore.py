@@ -79,7 +79,7 @@ def shore_kernel(positions, active, land_index, resolution_m, eta_m, shore_gain,
         on_out[i] = on
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _surely_beyond(x, y, land_index, resolution_m, rng):
     """True if (x, y) is certainly at least ``rng`` from every land cell centre (one lookup).
 
@@ -104,7 +104,7 @@ def _surely_beyond(x, y, land_index, resolution_m, rng):
     return dc - dx >= rng * (1.0 + 1e-9) + 1e-9
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _shore_one(x, y, active, land_index, resolution_m, eta_m, shore_gain):
     """Shore term of one vehicle: (f_x, f_y, n_x, n_y, on); zeros when inactive or far."""
     if not active:

@@ -107,7 +107,7 @@ def interaction_sum_kernel(positions, active, swarm_params, out):
     interaction_sum_neighbours(positions, active, swarm_params, out, _empty_state())
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def held_course(vt_params, psi_star):
     """The course of u^g (Eq. 12): the one held for COLREGs (``VT_COURSE``, set by
     :mod:`usvswarm.sim.traffic_hooks`) if finite, else psi* of Eq. (10)."""

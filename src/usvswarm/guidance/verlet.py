@@ -191,7 +191,7 @@ def verlet_build(positions, active, swarm_params, nb):
     return ref, act_ref, perm, ptr, pmid, pend, nbr, xs, ys, info, fpar
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def verlet_in_use(nb, n):
     """True if ``nb`` holds a list for ``n`` vehicles that the last sum used (not in a
     fall-back, not stale): valid for the positions of that step."""

@@ -64,7 +64,7 @@ def nearest_seeds(grid: SegmentGrid, s_c: np.ndarray, pts: np.ndarray, tol_m: fl
     return s1, s2
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _seg_d2(px, py, p, j):
     """(squared distance, fraction w in [0, 1]) from (px, py) to segment p[j] -> p[j+1]."""
     ax, ay = p[j, 0], p[j, 1]
@@ -76,7 +76,7 @@ def _seg_d2(px, py, p, j):
     return dx * dx + dy * dy, w
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _unscanned_bound(px, py, x0, y0, c, nx, ny, cx, cy, r):
     """Lower bound of the distance from (px, py) to any cell outside the block of radius
     ``r`` around (cx, cy); inf when the block covers the grid."""

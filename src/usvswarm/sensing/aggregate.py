@@ -17,7 +17,7 @@ from usvswarm.params.guidance import SW_ALPHA, SW_BETA, SW_EPS, SW_PAIR_FLOOR, S
 GOLDEN_ANGLE_RAD = math.pi * (3.0 - math.sqrt(5.0))
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def pair_term(i, j, dx, dy, alpha, beta, two_eta, eps, cap):
     """g(x_i - x_j) for y = (dx, dy) = x_i - x_j, Eqs. (14), (17), singularities floored."""
     d2 = dx * dx + dy * dy

@@ -59,7 +59,7 @@ from usvswarm.params.sensing import (
 )
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _drift(ux, uy, dv, dead_reckoning):
     """How fast (m/s) what is known of a neighbour (its last heard velocity ``u``) drifts
     from where it is: dv when dead-reckoned, |u| + dv when held (the half-plane and its
@@ -91,14 +91,14 @@ def _half_plane(rx, ry, wx, wy, ux, uy, age, act, tie, ugx, ugy, lag, gain, base
     return nx, ny, b_shared if act else b_whole
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def barrier_terms(barrier):
     """(range^2, lag, gain, base margin collision + z sigma, velocity uncertainty)."""
     return (barrier[BR_RANGE] ** 2, barrier[BR_LAG], barrier[BR_GAIN],
             barrier[BR_COLLISION] + barrier[BR_Z] * barrier[BR_SIGMA], barrier[BR_DV])
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def constraints(i, lo, hi, meas, vel, index, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy,
                 dead_reckoning, barrier, cn):
     """Half-planes n . v >= b of vehicle i against its candidates e in [lo, hi) (vehicle
@@ -131,7 +131,7 @@ def constraints(i, lo, hi, meas, vel, index, p_pos, p_vel, p_age, p_ok, p_act, u
 SCREEN_TOL = 1e-9
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _maybe_broken(rx, ry, wx, wy, ux, uy, age, act, vx, vy, ugx, ugy, rng2, lag, gain, base,
                   drift):
     """True if the half-plane of :func:`_half_plane` may be broken by v (the pair within
@@ -179,7 +179,7 @@ KEY_SCALE = float(2**20)
 KEY_CLAMP = float(2**30)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
     """kappa_ij = gain/2 (d - base - lag |w|) - 2 SCREEN_TOL (d + 1/base) (d = |r + lag w|)
     in ``KEY_SCALE`` units, rounded down. A reference with |v - u^g| <= kappa_ij keeps the
@@ -197,7 +197,7 @@ def _bound_key(rx, ry, wx, wy, lag, half_gain, base, inv_base):
     return np.int32(x) - np.int32(1)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _slot_key(mx, my, vix, viy, m, st, lag, half, base, inv_base):
     """:func:`_bound_key` of the pair of a vehicle (measured mx, my, vix, viy) with the
     candidate in slot m of ``st``, for the slot screens."""
@@ -205,7 +205,7 @@ def _slot_key(mx, my, vix, viy, m, st, lag, half, base, inv_base):
                       base, inv_base)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _slot_broken(mx, my, vix, viy, m, st, vx, vy, ugx, ugy, rng2, lag, gain, base):
     """:func:`_maybe_broken` of the shared half-plane of that pair (an active candidate)."""
     ux = st[m, 2]
@@ -214,7 +214,7 @@ def _slot_broken(mx, my, vix, viy, m, st, vx, vy, ugx, ugy, rng2, lag, gain, bas
                          vy, ugx, ugy, rng2, lag, gain, base, 0.0)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def deviation2(vx, vy, ugx, ugy):
     """|v - u^g|^2 of a reference v: what the slack bounds are tested against."""
     ex = vx - ugx
@@ -222,14 +222,14 @@ def deviation2(vx, vy, ugx, ugy):
     return ex * ex + ey * ey
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def within_bound(e2, b):
     """True if |v - u^g| <= b (m/s) for ``e2`` = :func:`deviation2` and a positive bound b
     (a least kappa: then no half-plane it bounds is screened in; NaN: not within)."""
     return (b > 0.0) & (e2 <= b * b)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _clear_by_key(vx, vy, ugx, ugy, key):
     """True if |v - u^g| <= the least kappa (``key``, ``KEY_SCALE`` units) of a slot's
     candidates: then :func:`_maybe_broken` clears each of them (:func:`_bound_key`), and
@@ -289,7 +289,7 @@ def screen_slots_bound(k, vx, vy, lo, hi, nbr, st, ugx, ugy, rng2, lag, gain, ba
 NEAR_CAP = 12
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def near_slots(k, lo, mask, nbr, near):
     """The slots of the near candidates of slot k (bit q - lo of ``mask``: ``nbr[q]``) into
     ``near[k]``; returns how many, or -1 if more than ``NEAR_CAP`` (then none is kept)."""
@@ -341,7 +341,7 @@ def screen_slots(k, vx, vy, lo, hi, nbr, st, acts, ugx, ugy, rng2, lag, gain, ba
     return c
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def violated(i, vx, vy, lo, hi, meas, vel, p_pos, p_vel, p_age, p_ok, p_act, ugx, ugy,
              dead_reckoning, barrier):
     """True if the reference (vx, vy) of vehicle i may break one of its half-planes (those
@@ -360,7 +360,7 @@ INFEASIBLE_TOL2 = 1e-6
 LS_ITER = 32
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def violation2(vx, vy, lo, hi, cn):
     """Sum over the on half-planes [lo, hi) of ``cn`` of (b - n . v)_+^2."""
     s = 0.0
@@ -371,7 +371,7 @@ def violation2(vx, vy, lo, hi, cn):
     return s
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def least_violation(vx, vy, lo, hi, cn):
     """A reference of least summed squared violation of the on half-planes, from (vx, vy):
     ``LS_ITER`` averaged projections (each step the mean of the moves onto the broken
@@ -395,7 +395,7 @@ def least_violation(vx, vy, lo, hi, cn):
     return vx, vy
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def project(vx, vy, lo, hi, cn, corr, iterations):
     """Dykstra's projection of (vx, vy) on {v : n_e . v >= b_e, e in [lo, hi) on}; unchanged
     (and False) if inside. ``iterations`` passes, fewer when a pass leaves the iterate and

@@ -93,7 +93,7 @@ def broadcast(t, meas, vel, active, period_s, ring, count, next_send):
             next_send[j] += late * period_s
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def heard(i, j, t, seed, ring, count, latency_s, loss):
     """Slot of the newest message of j that i has heard at t, or -1."""
     k = count[j] - 1

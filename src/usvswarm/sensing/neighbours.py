@@ -112,7 +112,7 @@ def sparse_row_range(row, c0, c1, ncx, sorted_keys):
     return lo, hi
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def row_range(row, c0, c1, ncx, start, sorted_keys, dense):
     """Slots [lo, hi) of bins (c0..c1, row): from the bin table (dense) or by binary search."""
     if dense:
@@ -154,7 +154,7 @@ def moved_apart(positions, ref, threshold_m):
     return False
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def stencil(k, cxs, cys, ncx, ncy):
     """(c0, c1, r0, r1): the columns and rows of the 3 x 3 bins around slot k's bin, clipped
     to the grid."""

@@ -21,14 +21,14 @@ _S11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0  # 2**-53
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _mix(z):
     z = (z ^ (z >> _S30)) * _M1
     z = (z ^ (z >> _S27)) * _M2
     return z ^ (z >> _S31)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def hash4(seed, a, b, c):
     """64-bit hash of (seed, a, b, c), all non-negative integers."""
     z = _mix(np.uint64(seed) + _GOLDEN)
@@ -37,13 +37,13 @@ def hash4(seed, a, b, c):
     return _mix(z ^ (np.uint64(c) + _GOLDEN))
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def uniform(seed, a, b, c):
     """Uniform in [0, 1) from (seed, a, b, c)."""
     return float(hash4(seed, a, b, c) >> _S11) * _INV53
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def normal2(seed, a, b, c):
     """Two independent standard normals from (seed, a, b, c) (Box-Muller)."""
     u1 = 1.0 - uniform(seed, a, b, 2 * c)  # (0, 1]

@@ -109,7 +109,7 @@ def no_lists(n):
             np.empty((0, 4)), np.empty((0, 2)))
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def fill_direct(meas, vel, active, index, p_pos, p_vel, p_age, p_ok, p_act):
     """What each vehicle knows of each candidate ``index[e]`` with ideal sensing: where it
     measures itself, heard now (age 0), its activity.
@@ -159,7 +159,7 @@ def perceive_stage(t, seed, true_pos, meas, vel, active, flags, sensing, swarm_p
     aggregate_perceived(meas, active, offsets, index, p_pos, p_ok, p_act, swarm_params, s_out)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp):
     """(v_x, v_y, c_x, c_y): vehicle i's reference as a ground velocity and the current
     added to it (when guidance compensates the current)."""
@@ -170,7 +170,7 @@ def _reference_velocity(i, speed_ref, heading_ref, cur, stride, comp):
     return vx, vy, cx, cy
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _filter_one(i, vx, vy, cx, cy, lo, hi, meas, vel, ugx, ugy, index, p_pos, p_vel, p_age,
                 p_ok, p_act, dr, barrier, vmax, cn, corr, speed_ref, heading_ref):
     """Project vehicle i's reference on its half-planes (candidates [lo, hi), constraint
@@ -252,7 +252,7 @@ def slots_reach(meas, vel, visibility_m, predict_s):
     return visibility_m - 2.0 * predict_s * w - 1e-6, w, mx, my, sx / m, sy / m
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def slots_cover(cover, barrier):
     """True if a Verlet list of the guidance whose left-out pairs are at least reach apart
     (``cover`` = :func:`slots_reach`) lists every pair the filter must see (ideal sensing:
@@ -264,7 +264,7 @@ def slots_cover(cover, barrier):
 BOUND_BASE_MIN_M = 0.01
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _shift(cover, drift):
     """(c_x, c_y, c_u, c_v): the change of the swarm's mean measured position and velocity
     (those of ``cover``, :func:`slots_reach`) since the last call, whose means ``drift``
@@ -277,7 +277,7 @@ def _shift(cover, drift):
     return c
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _spread(x, y, u, v, x0, y0, u0, v0, c, lag):
     """s = |dq - c_q| + lag |dv - c_v| of a vehicle from (x0, y0, u0, v0) to (x, y, u, v)
     (:func:`_gather_slots`)."""
@@ -348,7 +348,7 @@ def _gather_slots(meas, vel, active, perm, nf, st, acts, spread, lag, kept, c, r
 SLOT_KEY = 2**31
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _insertion_sort(a, m):
     """Sort ``a[:m]`` in place (a filter's few candidates: faster than ``np.sort`` there)."""
     for x in range(1, m):
@@ -360,7 +360,7 @@ def _insertion_sort(a, m):
         a[y + 1] = v
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy, barrier, vmax, cur, stride,
                  comp, speed_ref, heading_ref, scratch):
     """The exact filter (:func:`_filter_one`) of the vehicle in slot k, which a screen
@@ -399,7 +399,7 @@ def _filter_slot(k, perm, lo, hi, nbr, st, acts, meas, vel, ugx, ugy, barrier, v
                        p_ok, p_act, False, barrier, vmax, cn, corr, speed_ref, heading_ref)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def filter_scratch(rows, length):
     """Scratch of :func:`_filter_slot`, one row per block of slots (a block's filters run one
     after the other, on one thread): sort keys, ids, positions, velocities, ages (0), heard
@@ -491,7 +491,7 @@ def _carry_bounds(meas, vel, perm, pmid, pend, nf, ws, lag, gain, base, c):
     return True
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def block_stride(nblk):
     """A stride coprime with ``nblk`` near 0.618 ``nblk``: block j of a ``prange`` over
     blocks is block (j stride) mod nblk, so the contiguous share of blocks each thread gets
@@ -511,7 +511,7 @@ def block_stride(nblk):
         s += 1
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _prefetch_screens(todo, cnt, near, near_n, far, st, perm, rv):
     """Ask for what the screens of one block read (:func:`prefetch`), before the first:
     each listed slot's (``todo[:cnt]``) near candidates, count, far bound and state row,

@@ -96,7 +96,7 @@ def ellipse_distance(local, a, b, iterations: int = 48):
     return np.where(inside, 0.0, d)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _repel_one(x, y, ships_row, dom, gain):
     """Sum over ships of the domain repulsion at (x, y): (fx, fy, inside_any, nx, ny)."""
     fx = 0.0

@@ -194,7 +194,7 @@ def ground_velocity_into(state, currents_en, out):
                                                    currents_en[k, 1])
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def ground_velocity_one(state, i, ce, cn):
     """Ground velocity (east, north) m/s of vehicle ``i`` under the current (ce, cn), Eq. (2)."""
     c = math.cos(state[i, COL_PSI])

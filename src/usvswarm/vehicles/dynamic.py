@@ -145,7 +145,7 @@ PI = math.pi
 TWO_PI = 2.0 * math.pi
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _wrap_near(a):
     """``_wrap`` (to [-pi, pi)) without branches, bit for bit equal to it for |a| < 3 pi:
     there ``(a + pi) % 2 pi`` is ``a + pi - 2 pi`` (exact) or ``a + pi + 2 pi``."""
@@ -154,14 +154,14 @@ def _wrap_near(a):
     return a if (a >= -PI) & (a < PI) else w
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _thrust(n, k_pos, k_neg):
     """Propeller thrust T = k n |n| (N), k_pos forward, k_neg reverse (PVS)."""
     k = k_pos if n > 0.0 else -k_neg
     return k * n * n
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _shaft_speed(t, inv_k_pos, inv_k_neg):
     """Inverse of ``_thrust``: n = sign(T) sqrt(|T| / k) (rad/s), given 1 / k."""
     fwd = t >= 0.0
@@ -169,7 +169,7 @@ def _shaft_speed(t, inv_k_pos, inv_k_neg):
     return s if fwd else -s
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _crossflow_piece(a, b, v, r):
     """(int |w| w dx, int x |w| w dx) over [a, b] where w = v + r x keeps one sign.
 
@@ -188,7 +188,7 @@ def _crossflow_piece(a, b, v, r):
     return half * (q1 + q2), half * (x1 * q1 + x2 * q2)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _crossflow_exact(v, r, a):
     """Exact cross-flow integrals over [a, -a] without branches: split at the sign change
     x0 = -v / r of v + x r when it lies inside, else at x0 = a (an empty first piece)."""
@@ -199,7 +199,7 @@ def _crossflow_exact(v, r, a):
     return y1 + y2, n1 + n2
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _crossflow_strips(v, r, a, length, n_strips):
     """Midpoint rule over ``n_strips`` strips of the cross-flow integrals over [a, -a]."""
     dx = length / n_strips
@@ -228,7 +228,7 @@ def _crossflow(v, r, length, n_strips):
     return _crossflow_strips(v, r, -0.5 * length, length, n_strips)
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _constants(p):
     """The parameters the sub-step uses, as one tuple of floats, with the reciprocals of the
     constant divisors (1/m11, 1/(m22 m33 - m23^2), 1/k_pos, 1/k_neg, 1/(2 l)) computed once
@@ -241,7 +241,7 @@ def _constants(p):
             1.0 / p[P_KPOS], 1.0 / p[P_KNEG], 0.5 / p[P_LEVER])
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _accelerations(u, v, r, t_port, t_stbd, yq, nq, q):
     """nu_r' from M nu_r' = tau - C(nu_r) nu_r - D nu_r - d_nl(nu_r) (3-DOF, F21 Ch. 6),
     given the cross-flow integrals (yq, nq); M is inverted in closed form (1/m11, 1/det)."""
@@ -259,7 +259,7 @@ def _accelerations(u, v, r, t_port, t_stbd, yq, nq, q):
     return udot, vdot, rdot
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _otter_substep(x, y, psi, u, v, r, n_p, n_s, z_psi, z_u, uref, psiref, ce, cn, on,
                    h, a_n, n_strips, q):
     """One sub-step of ``h`` s of one vehicle (state in, state out; ``on`` 1.0 / 0.0).

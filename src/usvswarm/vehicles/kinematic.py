@@ -58,7 +58,7 @@ KIN_NX = 6
 TWO_PI = 2.0 * math.pi
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _wrap(a):
     """Wrap an angle (rad) to [-pi, pi); angles already in range are returned unchanged
     (the float modulo is only paid when the angle is out of range)."""
@@ -67,7 +67,7 @@ def _wrap(a):
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def current_stride(currents, n):
     """Row step into ``currents`` for vehicle i (row ``i * stride``): 1 for one current per
     vehicle ((N, 2), N > 1), 0 for one current shared by all ((1, 2))."""

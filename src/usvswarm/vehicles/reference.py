@@ -35,7 +35,7 @@ def reference_state(headings, speeds) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _wrap(a):
     """Angle to [-pi, pi)."""
     if -math.pi <= a < math.pi:
@@ -43,7 +43,7 @@ def _wrap(a):
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _wrap_near(a):
     """(:func:`_wrap` of a, True) for a in [-3 pi, 3 pi) (to rounding), where one period
     is added or taken: the same operations as Python's float ``%`` there (``fmod`` of
@@ -58,7 +58,7 @@ def _wrap_near(a):
     return (a if inside else w - math.pi), ok
 
 
-@numba.njit(cache=True, forceinline=True)
+@numba.njit(cache=True, forceinline=True, error_model="numpy")
 def _advance(psi_d, r_d, u_0, psi_r, u_r, dt, omega, zeta, rate, acc, lim, wrap_near):
     """One step of the heading model and the speed limit from (psi_d, r_d, u_0) towards
     (psi_r, u_r): (psi_d, r_d, u_d, ok); with ``wrap_near``, ``ok`` False if an angle was
