@@ -192,10 +192,14 @@ class InitialSection:
             raise ValueError(f"n_vehicles must be in 1..{MAX_VEHICLES}, got {self.n_vehicles!r}")
         if self.spacing_m <= 0:
             raise ValueError(f"spacing_m must be > 0, got {self.spacing_m!r}")
-        extent = self.spacing_m * self.n_vehicles + math.hypot(*self.offset_m) + self.jitter_m
+        grid = self.formation in (Formation.GRID, Formation.GRID.value)
+        # vehicles along the formation's longer side: a grid's is ceil(sqrt(n))
+        side = math.isqrt(self.n_vehicles - 1) + 1 if grid else self.n_vehicles
+        extent = self.spacing_m * side + math.hypot(*self.offset_m) + self.jitter_m
         if not extent <= MAX_EXTENT_M:
+            count = "the grid's side, ceil(sqrt(n_vehicles))" if grid else "n_vehicles"
             raise ValueError(
-                f"the formation spans {extent:.3g} m (spacing_m x n_vehicles + |offset_m| + "
+                f"the formation spans {extent:.3g} m (spacing_m x {count} + |offset_m| + "
                 f"jitter_m), more than the {MAX_EXTENT_M:.0e} m of any local map frame")
 
 

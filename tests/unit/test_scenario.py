@@ -113,3 +113,15 @@ def test_absurd_sizes_are_rejected_with_the_key(data, needle):
     with pytest.raises(ScenarioError) as e:
         scenario_from_dict(data, "x.toml")
     assert needle in str(e.value)
+
+
+def test_formation_span_counts_a_grid_by_its_side():
+    # 10**6 vehicles 20 m apart: a line is 20,000 km long, a grid 1000 x 1000 is 20 km wide
+    with pytest.raises(ScenarioError, match=r"spacing_m x n_vehicles"):
+        scenario_from_dict({"initial": {"n_vehicles": 10**6, "spacing_m": 20.0}}, "x.toml")
+    sc = scenario_from_dict({"initial": {"n_vehicles": 10**6, "spacing_m": 20.0,
+                                         "formation": "grid"}}, "x.toml")
+    assert sc.initial.n_vehicles == 10**6
+    with pytest.raises(ScenarioError, match=r"the grid's side, ceil\(sqrt\(n_vehicles\)\)"):
+        scenario_from_dict({"initial": {"n_vehicles": 10**6, "spacing_m": 1e4,
+                                        "formation": "grid"}}, "x.toml")
