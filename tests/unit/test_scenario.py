@@ -123,5 +123,5 @@ def test_formation_span_counts_a_grid_by_its_side():
                                          "formation": "grid"}}, "x.toml")
     assert sc.initial.n_vehicles == 10**6
     with pytest.raises(ScenarioError, match=r"the grid's side, ceil\(sqrt\(n_vehicles\)\)"):
-        scenario_from_dict({"initial": {"n_vehicles": 10**6, "spacing_m": 1e4,
+        scenario_from_dict({"initial": {"n_vehicles": 10**6, "spacing_m": 2e4,
                                         "formation": "grid"}}, "x.toml")
