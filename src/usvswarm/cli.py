@@ -115,10 +115,7 @@ def _run_and_report(sc, args) -> int:
     from usvswarm.pipeline import run_scenario
 
     out = Path(args.out) if args.out else _default_out()
-    if _kernels_not_cached():  # on stdout: stderr is the one line of an error, if one follows
-        print("usvswarm: compiling the simulation kernels (the first run after an install or "
-              "upgrade: about 1.5 minutes on 2 cores; later runs load them from the cache)",
-              flush=True)
+    _first_run_notice()
     bar = None
     if _progress_enabled(args):
         from tqdm import tqdm
@@ -198,6 +195,15 @@ def _safety_line(sc, m: dict) -> str:
                      f"loss {100 * sn.packet_loss:g} %"
                      + (f", range {sn.radio_range_m:g} m" if sn.radio_range_m is not None else ""))
     return f"  safety law: {law}; sensing: {', '.join(parts) if parts else 'ideal'}"
+
+
+def _first_run_notice() -> None:
+    """Say, before a silent wait, that this run compiles the kernels (a cold cache); on
+    stdout: stderr is the one line of an error, if one follows."""
+    if _kernels_not_cached():
+        print("usvswarm: compiling the simulation kernels (the first run after an install or "
+              "upgrade: about 1.5 minutes on 2 cores; later runs load them from the cache)",
+              flush=True)
 
 
 def _kernels_not_cached() -> bool:
@@ -354,7 +360,7 @@ def cmd_replay(args) -> int:
 def cmd_sweep(args) -> int:
     from usvswarm.sweep import run_sweep_cli
 
-    return run_sweep_cli(args)
+    return run_sweep_cli(args, before_run=_first_run_notice)
 
 
 def cmd_imazu(args) -> int:

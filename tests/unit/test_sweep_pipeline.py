@@ -83,3 +83,24 @@ def test_real_sweep_matches_direct_runs(tmp_path):
     m = json.loads((tmp_path / "cli" / "metrics.json").read_text())
     for key in ("min_separation_m", "centroid_xte_rms_m", "duration_s", "speed_ref_max_mps"):
         assert float(df.loc[rid][key]) == pytest.approx(m[key], rel=1e-12, abs=1e-12), key
+
+
+def test_cold_kernel_cache_is_announced_before_a_sweep(tmp_path, monkeypatch, capsys):
+    """``usvswarm sweep`` says it will compile (cold cache) once the sweep file is read and
+    before any run; a sweep file with an error gets only its one line on stderr."""
+    from usvswarm import cli
+
+    monkeypatch.setattr(cli, "_kernels_not_cached", lambda: True)
+    (tmp_path / "tiny.toml").write_text(TINY)
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP.replace("seeds = 2", "seeds = 1").replace("[2, 3]", "[2]"))
+    assert cli.main(["sweep", str(sweep), "--out", str(tmp_path / "o"), "--workers", "1",
+                     "--no-progress"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("usvswarm: compiling the simulation kernels"), out
+    assert out[1].startswith("sweep tiny: 1 runs"), out
+    sweep.write_text(SWEEP.replace('base = "tiny.toml"', 'base = "missing.toml"'))
+    assert cli.main(["sweep", str(sweep), "--out", str(tmp_path / "o2"), "--workers", "1",
+                     "--no-progress"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and len(cap.err.strip().splitlines()) == 1, cap

@@ -119,6 +119,7 @@ def run_sweep(
     run_fn: Callable | None = None,
     summary: bool = True,
     parquet_every: int = PARQUET_EVERY,
+    before_runs: Callable[[], None] | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep on Dask and write the results folder.
 
@@ -126,6 +127,8 @@ def run_sweep(
     ``Client(address)``); else a loopback :func:`local_cluster` of ``workers`` processes.
     ``run_fn(scenario) -> metrics dict`` (``run_fn(scenario, run_dir)`` with ``[run] figures``)
     replaces the pipeline, e.g. in tests; it must be picklable to the workers.
+    ``before_runs()``: called once the sweep is planned and its folder prepared, just
+    before the first run is submitted (not when a resume finds nothing left to run).
     """
     t_start = time.perf_counter()
     if workers is not None and workers < 1:
@@ -137,11 +140,12 @@ def run_sweep(
     with folder_lock(out):
         return _run_locked(spec, out, runs, info, t_start, workers=workers, scheduler=scheduler,
                            client=client, resume=resume, progress=progress, run_fn=run_fn,
-                           summary=summary, parquet_every=parquet_every)
+                           summary=summary, parquet_every=parquet_every,
+                           before_runs=before_runs)
 
 
 def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, resume, progress,
-                run_fn, summary, parquet_every) -> SweepResult:
+                run_fn, summary, parquet_every, before_runs) -> SweepResult:
     existing = prepare_sweep_dir(out, info, spec, resume)
     known = {r.run_id for r in runs}
     existing = [r for r in existing if r["run_id"] in known]
@@ -149,6 +153,8 @@ def _run_locked(spec, out, runs, info, t_start, *, workers, scheduler, client, r
     journal = Journal(out / "runs.csv", existing, columns)
     todo = [r for r in runs if r.run_id not in journal.run_ids]
     if todo:
+        if before_runs is not None:
+            before_runs()
         _submit_and_collect(todo, journal, out, spec, workers=workers, scheduler=scheduler,
                             client=client, progress=progress, run_fn=run_fn,
                             parquet_every=parquet_every,
@@ -271,9 +277,10 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
             own_cluster.close()
 
 
-def run_sweep_cli(args) -> int:
+def run_sweep_cli(args, before_run=None) -> int:
     """``usvswarm sweep``: parse the arguments, run the sweep, print one summary line (and,
-    with a ``safety`` axis, the outcome table per law below it)."""
+    with a ``safety`` axis, the outcome table per law below it). ``before_run``: as
+    ``before_runs`` of :func:`run_sweep` (the CLI's first-run notice)."""
     import sys
 
     if args.example and args.sweep:
@@ -286,7 +293,7 @@ def run_sweep_cli(args) -> int:
     out = Path(args.out) if args.out else Path(DEFAULT_SWEEP_OUT)
     progress = not getattr(args, "no_progress", False) and sys.stderr.isatty()
     res = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
-                    resume=bool(args.resume), progress=progress)
+                    resume=bool(args.resume), progress=progress, before_runs=before_run)
     total = res.n_ok + res.n_error
     rate = f"{res.n_success / total:.0%}" if total else "n/a"
     print(f"sweep {spec.name}: {res.n_runs} runs ({res.n_submitted} run now, {res.n_ok} ok, "
