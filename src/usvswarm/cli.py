@@ -360,7 +360,7 @@ def cmd_replay(args) -> int:
 def cmd_sweep(args) -> int:
     from usvswarm.sweep import run_sweep_cli
 
-    return run_sweep_cli(args, before_run=_first_run_notice)
+    return run_sweep_cli(args, before_runs=_first_run_notice)
 
 
 def cmd_imazu(args) -> int:

@@ -29,6 +29,7 @@ from usvswarm.params.sim import (
     MIN_DT_S,
     Formation,
     SimConfig,
+    grid_side,
 )
 from usvswarm.params.traffic import TrafficSection
 from usvswarm.params.vehicles import KinematicParams, OtterParams, VehicleModel
@@ -193,8 +194,7 @@ class InitialSection:
         if self.spacing_m <= 0:
             raise ValueError(f"spacing_m must be > 0, got {self.spacing_m!r}")
         grid = self.formation in (Formation.GRID, Formation.GRID.value)
-        # vehicles along the formation's longer side: a grid's is ceil(sqrt(n))
-        side = math.isqrt(self.n_vehicles - 1) + 1 if grid else self.n_vehicles
+        side = grid_side(self.n_vehicles) if grid else self.n_vehicles  # the longer side
         extent = self.spacing_m * side + math.hypot(*self.offset_m) + self.jitter_m
         if not extent <= MAX_EXTENT_M:
             count = "the grid's side, ceil(sqrt(n_vehicles))" if grid else "n_vehicles"

@@ -7,9 +7,10 @@ Imports only the standard library. :mod:`usvswarm.sim.engine` reads :class:`SimC
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
-__all__ = ["Formation", "SimConfig", "MAX_VEHICLES", "MAX_STEPS", "MIN_DT_S", "MAX_EXTENT_M"]
+__all__ = ["Formation", "grid_side", "SimConfig", "MAX_VEHICLES", "MAX_STEPS", "MIN_DT_S", "MAX_EXTENT_M"]
 
 #: Largest swarm a scenario may ask for. A bound on the input, not on the engine: 10^6 Otters
 #: are ~0.1 GB of state and records per chunk, and the CLI says "too many" in one line instead
@@ -34,6 +35,12 @@ class Formation(enum.Enum):
     LINE_ABREAST = "line-abreast"  #: side by side across the path ("parallel" in the paper)
     COLUMN = "column"  #: one behind the other along the path
     GRID = "grid"  #: a square block (large swarms)
+
+
+def grid_side(n: int) -> int:
+    """Vehicles along each row of a ``GRID`` formation of ``n``: ceil(sqrt(n)), exactly
+    (integer square root), so its longer side is this many (the last row may be short)."""
+    return math.isqrt(n - 1) + 1
 
 
 @dataclass(frozen=True)

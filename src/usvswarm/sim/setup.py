@@ -15,7 +15,7 @@ from usvswarm.errors import SimulationError
 from usvswarm.memory import check_fits
 from usvswarm.params.reference import RF_NPARAMS
 from usvswarm.params.sensing import BR_RANGE, BarrierParams, pair_sigma_m
-from usvswarm.params.sim import Formation
+from usvswarm.params.sim import Formation, grid_side
 from usvswarm.sensing.stage import F_BARRIER, F_COMM, F_NFLAGS, F_PERCEIVE, workspace
 from usvswarm.vehicles.reference import reference_state
 
@@ -69,7 +69,7 @@ def initial_formation(path, n: int, formation, *, spacing_m: float = 10.0, offse
     elif kind is Formation.COLUMN:
         along, across = -k * spacing_m, np.zeros(n)
     else:  # Formation.GRID
-        side = int(math.ceil(math.sqrt(n)))
+        side = grid_side(n)
         i = np.arange(n)
         along = -(i // side - (math.ceil(n / side) - 1) / 2.0) * spacing_m
         across = -(i % side - (side - 1) / 2.0) * spacing_m

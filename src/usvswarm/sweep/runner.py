@@ -277,10 +277,10 @@ def _submit_and_collect(todo, journal, out, spec, *, workers, scheduler, client,
             own_cluster.close()
 
 
-def run_sweep_cli(args, before_run=None) -> int:
+def run_sweep_cli(args, before_runs=None) -> int:
     """``usvswarm sweep``: parse the arguments, run the sweep, print one summary line (and,
-    with a ``safety`` axis, the outcome table per law below it). ``before_run``: as
-    ``before_runs`` of :func:`run_sweep` (the CLI's first-run notice)."""
+    with a ``safety`` axis, the outcome table per law below it). ``before_runs``: as in
+    :func:`run_sweep` (the CLI's first-run notice)."""
     import sys
 
     if args.example and args.sweep:
@@ -293,7 +293,7 @@ def run_sweep_cli(args, before_run=None) -> int:
     out = Path(args.out) if args.out else Path(DEFAULT_SWEEP_OUT)
     progress = not getattr(args, "no_progress", False) and sys.stderr.isatty()
     res = run_sweep(spec, out, workers=args.workers, scheduler=args.scheduler,
-                    resume=bool(args.resume), progress=progress, before_runs=before_run)
+                    resume=bool(args.resume), progress=progress, before_runs=before_runs)
     total = res.n_ok + res.n_error
     rate = f"{res.n_success / total:.0%}" if total else "n/a"
     print(f"sweep {spec.name}: {res.n_runs} runs ({res.n_submitted} run now, {res.n_ok} ok, "
